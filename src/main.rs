@@ -1,0 +1,2 @@
+//! The `dodger` command.
+fn main() {}
