@@ -1,1 +1,6 @@
-//! controller
+//! The algorithms of dodger (SPEC.md), pure and deterministic, with no IPC.
+
+pub mod config;
+pub mod geometry;
+pub mod robot;
+pub mod tracking;

@@ -1,0 +1,1 @@
+//! Obstacle tracking (SPEC.md section 1); being written.
