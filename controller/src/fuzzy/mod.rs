@@ -1,0 +1,28 @@
+//! A general zero-order Sugeno fuzzy engine (SPEC.md section 2).
+//!
+//! Any number of inputs, each with triangular or trapezoidal terms over a
+//! universe; singleton outputs; a complete rule table; AND by `min` or
+//! `product`; aggregation by `max` or `sum`; weighted-average
+//! defuzzification. Its default configuration is the paper's controller,
+//! [`PAPER_RULE_BASE`] (the file `controller/fuzzy/paper.toml`).
+//!
+//! A rule base is read ([`rule_base`]) and validated into a [`FuzzyEngine`];
+//! [`FuzzyEngine::evaluate`] then runs without allocating, writing the
+//! memberships and output strengths into an [`Evaluation`] made once.
+//!
+//! ```
+//! use controller::fuzzy::FuzzyEngine;
+//!
+//! let engine = FuzzyEngine::paper();
+//! let mut eval = engine.evaluation();
+//! // 250 mm away, closing at 250 mm/s: half stop, half very slow, half slow.
+//! assert_eq!(engine.evaluate(&[250.0, 250.0], &mut eval), 2.0);
+//! // A NaN input is a fault and gives stop.
+//! assert_eq!(engine.evaluate(&[f64::NAN, 0.0], &mut eval), 0.0);
+//! ```
+
+mod engine;
+pub mod rule_base;
+
+pub use engine::{Aggregation, AndOperator, Evaluation, FuzzyEngine, Term};
+pub use rule_base::PAPER_RULE_BASE;
