@@ -3,36 +3,72 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Most inputs a rule base may have (the rule table grows as the product of
+/// the term counts long before this matters). A power of two, see
+/// [`FuzzyEngine::evaluate`].
+pub const MAX_INPUTS: usize = 16;
+
+/// Most terms a rule base may have, over all its inputs.
+pub const MAX_TERMS: usize = 256;
+
 /// A trapezoidal membership function `(a, b, c, d)`: 0 outside `[a, d]`,
 /// rising on `[a, b]`, 1 on `[b, c]`, falling on `[c, d]`. A triangle has
-/// `b == c`; `a == b` or `c == d` is a shoulder.
+/// `b == c`; `a == b` or `c == d` is a vertical edge (a shoulder).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Term {
-    /// Left foot.
-    pub a: f64,
-    /// Left end of the top.
-    pub b: f64,
-    /// Right end of the top.
-    pub c: f64,
-    /// Right foot.
-    pub d: f64,
+    corners: [f64; 4],
+    /// Rising edge as `(x - a) * rise_slope + rise_offset`.
+    rise_slope: f64,
+    rise_offset: f64,
+    /// Falling edge as `(d - x) * fall_slope + fall_offset`.
+    fall_slope: f64,
+    fall_offset: f64,
 }
 
 impl Term {
+    /// A term from its corners; they must be finite with `a <= b <= c <= d`
+    /// and `a < d` (the rule-base validation checks this).
+    pub fn new(a: f64, b: f64, c: f64, d: f64) -> Self {
+        // A sloped edge is a multiplication by the precomputed reciprocal (at
+        // most one rounding away from dividing). A vertical edge is a step:
+        // (x - a) * MAX + 1 is >= 1 from x = a on and <= 0 below it (for any
+        // x more than 1e-308 below), so no infinity or NaN ever arises.
+        let edge = |width: f64| {
+            if width > 0.0 {
+                (1.0 / width, 0.0)
+            } else {
+                (f64::MAX, 1.0)
+            }
+        };
+        let (rise_slope, rise_offset) = edge(b - a);
+        let (fall_slope, fall_offset) = edge(d - c);
+        Self {
+            corners: [a, b, c, d],
+            rise_slope,
+            rise_offset,
+            fall_slope,
+            fall_offset,
+        }
+    }
+
+    /// The corners `[a, b, c, d]`.
+    pub fn corners(&self) -> [f64; 4] {
+        self.corners
+    }
+
     /// Membership of `x` in this term, in [0, 1].
+    ///
+    /// Both edges are evaluated and the smaller kept, with multiplications
+    /// and min/max only: no division and no data-dependent branch, so a
+    /// stream of varied inputs never stalls on a mispredicted jump.
     #[inline(always)]
     pub fn membership(&self, x: f64) -> f64 {
-        if x < self.a || x > self.d {
-            0.0
-        } else if x < self.b {
-            // x >= a and x < b, so b > a: no division by zero.
-            (x - self.a) / (self.b - self.a)
-        } else if x <= self.c {
-            1.0
-        } else {
-            // x > c and x <= d, so d > c.
-            (self.d - x) / (self.d - self.c)
-        }
+        let [a, _, _, d] = self.corners;
+        let rise = (x - a) * self.rise_slope + self.rise_offset;
+        let fall = (d - x) * self.fall_slope + self.fall_offset;
+        let top = if rise < fall { rise } else { fall };
+        let capped = if top < 1.0 { top } else { 1.0 };
+        if capped > 0.0 { capped } else { 0.0 }
     }
 }
 
@@ -70,18 +106,27 @@ pub(crate) struct InputVariable {
 /// A validated zero-order Sugeno rule base, ready to evaluate.
 ///
 /// Terms of all inputs are stored in one flat list and each rule as the
-/// indices of its terms in that list, so evaluating is a few tight loops over
-/// contiguous memory with no lookups by name.
+/// indices of its terms in that list, with the rules grouped by conclusion:
+/// evaluating is a few loops of fixed length over contiguous memory (so the
+/// branch predictor learns them), no lookups by name, and each output's
+/// strength is accumulated in a register rather than scattered through
+/// memory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FuzzyEngine {
     pub(crate) inputs: Vec<InputVariable>,
     pub(crate) terms: Vec<Term>,
+    /// The input each term belongs to.
+    pub(crate) term_inputs: Vec<u8>,
     pub(crate) output_names: Vec<String>,
     pub(crate) output_values: Vec<f64>,
-    /// `inputs.len()` term indices per rule, rule after rule.
-    pub(crate) rule_terms: Vec<u32>,
-    /// The output term each rule concludes.
-    pub(crate) rule_outputs: Vec<u32>,
+    /// Every rule as `inputs.len()` global term indices, the rules grouped by
+    /// the output term they conclude (in output order, and in the order of
+    /// the rule table within a group). Indices are `u8` because the
+    /// memberships live in an array of [`MAX_TERMS`], so no index can be out
+    /// of bounds and the rule loop carries no bounds checks.
+    pub(crate) rule_terms: Vec<u8>,
+    /// For each output term, the end of its group of rules (a rule count).
+    pub(crate) output_rule_ends: Vec<u32>,
     pub(crate) and: AndOperator,
     pub(crate) aggregation: Aggregation,
     /// Index of the output term a NaN input gives.
@@ -92,7 +137,9 @@ pub struct FuzzyEngine {
 /// output. Allocated once by [`FuzzyEngine::evaluation`], reused every call.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evaluation {
-    memberships: Vec<f64>,
+    /// Memberships of every term; only the first `term_count` are used.
+    memberships: Box<[f64; MAX_TERMS]>,
+    term_count: usize,
     strengths: Vec<f64>,
     output: f64,
     fault: bool,
@@ -101,7 +148,7 @@ pub struct Evaluation {
 impl Evaluation {
     /// Membership of the inputs in every term, all inputs' terms in order.
     pub fn memberships(&self) -> &[f64] {
-        &self.memberships
+        &self.memberships[..self.term_count]
     }
 
     /// Strength of each output term after aggregation, in configuration order.
@@ -134,7 +181,10 @@ struct SumAggregate;
 impl And for MinAnd {
     #[inline(always)]
     fn and(a: f64, b: f64) -> f64 {
-        a.min(b)
+        // Memberships are never NaN (NaN inputs stop before the rules), so a
+        // plain comparison does, in one instruction, what `f64::min` does
+        // in four.
+        if a < b { a } else { b }
     }
 }
 impl And for ProductAnd {
@@ -146,7 +196,7 @@ impl And for ProductAnd {
 impl Aggregate for MaxAggregate {
     #[inline(always)]
     fn aggregate(acc: f64, strength: f64) -> f64 {
-        acc.max(strength)
+        if acc > strength { acc } else { strength }
     }
 }
 impl Aggregate for SumAggregate {
@@ -160,7 +210,8 @@ impl FuzzyEngine {
     /// Buffers sized for this engine, to pass to [`FuzzyEngine::evaluate`].
     pub fn evaluation(&self) -> Evaluation {
         Evaluation {
-            memberships: vec![0.0; self.terms.len()],
+            memberships: Box::new([0.0; MAX_TERMS]),
+            term_count: self.terms.len(),
             strengths: vec![0.0; self.output_values.len()],
             output: 0.0,
             fault: false,
@@ -235,30 +286,36 @@ impl FuzzyEngine {
     /// returns the defuzzified output.
     ///
     /// Inputs are clamped to their universes; a NaN input is a fault and gives
-    /// the fault output (the paper's "stop"). Allocation-free.
-    ///
-    /// # Panics
-    /// When `inputs` or `eval` were not made for this engine (a programming
-    /// error, checked with `debug_assert!`; in release the extra inputs are
-    /// ignored and missing ones read as NaN).
+    /// the fault output (the paper's "stop"), and so do missing inputs.
+    /// Allocation-free. `eval` must come from this engine's
+    /// [`FuzzyEngine::evaluation`] (checked with `debug_assert!`).
     pub fn evaluate(&self, inputs: &[f64], eval: &mut Evaluation) -> f64 {
         debug_assert_eq!(inputs.len(), self.inputs.len(), "one value per input");
-        debug_assert_eq!(eval.memberships.len(), self.terms.len(), "eval of this engine");
-        for (index, variable) in self.inputs.iter().enumerate() {
-            let x = inputs.get(index).copied().unwrap_or(f64::NAN);
+        debug_assert_eq!(eval.term_count, self.terms.len(), "eval of this engine");
+        if inputs.len() < self.inputs.len() {
+            return self.fault(eval);
+        }
+        // Clamp every input first, then run one flat loop over all terms:
+        // fewer, longer loops than a loop of loops, which matters at ~20 ns.
+        let mut clamped = [0.0; MAX_INPUTS];
+        for ((slot, variable), &x) in clamped.iter_mut().zip(&self.inputs).zip(inputs) {
             if x.is_nan() {
                 return self.fault(eval);
             }
-            let x = x.clamp(variable.min, variable.max);
-            let range = variable.first_term..variable.first_term + variable.term_names.len();
-            for (mu, term) in eval.memberships[range.clone()]
-                .iter_mut()
-                .zip(&self.terms[range])
-            {
-                *mu = term.membership(x);
-            }
+            *slot = x.clamp(variable.min, variable.max);
         }
-        match (self.and, self.aggregation) {
+        for ((mu, term), &input) in eval
+            .memberships
+            .iter_mut()
+            .zip(&self.terms)
+            .zip(&self.term_inputs)
+        {
+            // MAX_INPUTS is a power of two and validation keeps inputs below
+            // it, so the mask changes nothing and spares the bounds check.
+            *mu = term.membership(clamped[usize::from(input) & (MAX_INPUTS - 1)]);
+        }
+        eval.fault = false;
+        eval.output = match (self.and, self.aggregation) {
             (AndOperator::Min, Aggregation::Max) => self.fire::<MinAnd, MaxAggregate>(eval),
             (AndOperator::Min, Aggregation::Sum) => self.fire::<MinAnd, SumAggregate>(eval),
             (AndOperator::Product, Aggregation::Max) => {
@@ -267,9 +324,7 @@ impl FuzzyEngine {
             (AndOperator::Product, Aggregation::Sum) => {
                 self.fire::<ProductAnd, SumAggregate>(eval)
             }
-        }
-        eval.fault = false;
-        eval.output = self.defuzzify(&eval.strengths);
+        };
         eval.output
     }
 
@@ -281,64 +336,76 @@ impl FuzzyEngine {
         eval.output
     }
 
-    /// Fires every rule and aggregates into the output strengths. Generic over
-    /// the operators and specialised for the common input counts, so the inner
-    /// loop has neither a branch on the operator nor a loop over the inputs.
+    /// Fires every rule, aggregates per output term and defuzzifies. Generic
+    /// over the operators and specialised for the common input counts, so the
+    /// inner loop has neither a branch on the operator nor a loop over inputs.
     #[inline(always)]
-    fn fire<A: And, G: Aggregate>(&self, eval: &mut Evaluation) {
-        eval.strengths.fill(0.0);
+    fn fire<A: And, G: Aggregate>(&self, eval: &mut Evaluation) -> f64 {
         match self.inputs.len() {
             1 => self.fire_n::<A, G, 1>(eval),
             2 => self.fire_n::<A, G, 2>(eval),
             3 => self.fire_n::<A, G, 3>(eval),
-            _ => self.fire_any::<A, G>(eval),
+            n => self.fire_any::<A, G>(eval, n),
         }
     }
 
     #[inline(always)]
-    fn fire_n<A: And, G: Aggregate, const N: usize>(&self, eval: &mut Evaluation) {
-        let mu = &eval.memberships;
-        let strengths = &mut eval.strengths;
-        for (terms, &output) in self
-            .rule_terms
-            .chunks_exact(N)
-            .zip(self.rule_outputs.iter())
-        {
-            let mut strength = mu[terms[0] as usize];
-            for &term in &terms[1..] {
-                strength = A::and(strength, mu[term as usize]);
+    fn fire_n<A: And, G: Aggregate, const N: usize>(&self, eval: &mut Evaluation) -> f64 {
+        let (rules, _) = self.rule_terms.as_chunks::<N>();
+        self.fire_groups(eval, |mu, group_start, group_end| {
+            let mut strength = 0.0;
+            for terms in &rules[group_start..group_end] {
+                let mut fired = mu[usize::from(terms[0])];
+                for &term in &terms[1..] {
+                    fired = A::and(fired, mu[usize::from(term)]);
+                }
+                strength = G::aggregate(strength, fired);
             }
-            let slot = &mut strengths[output as usize];
-            *slot = G::aggregate(*slot, strength);
-        }
+            strength
+        })
     }
 
-    fn fire_any<A: And, G: Aggregate>(&self, eval: &mut Evaluation) {
-        let n = self.inputs.len();
-        let mu = &eval.memberships;
-        let strengths = &mut eval.strengths;
-        for (terms, &output) in self
-            .rule_terms
-            .chunks_exact(n)
-            .zip(self.rule_outputs.iter())
-        {
-            let strength = terms[1..]
-                .iter()
-                .fold(mu[terms[0] as usize], |s, &t| A::and(s, mu[t as usize]));
-            let slot = &mut strengths[output as usize];
-            *slot = G::aggregate(*slot, strength);
-        }
+    fn fire_any<A: And, G: Aggregate>(&self, eval: &mut Evaluation, n: usize) -> f64 {
+        self.fire_groups(eval, |mu, group_start, group_end| {
+            self.rule_terms[group_start * n..group_end * n]
+                .chunks_exact(n)
+                .map(|terms| {
+                    terms[1..]
+                        .iter()
+                        .fold(mu[usize::from(terms[0])], |s, &t| {
+                            A::and(s, mu[usize::from(t)])
+                        })
+                })
+                .fold(0.0, G::aggregate)
+        })
     }
 
-    /// Weighted average of the output values (paper Eq. 7), summed in term
-    /// order from 0.0 so the result is reproducible to the last bit.
+    /// Runs `group_strength(memberships, first rule, end rule)` for each
+    /// output term's group of rules, stores the strengths and returns their
+    /// weighted average (paper Eq. 7), summed in term order from 0.0 so the
+    /// result is reproducible to the last bit.
     #[inline(always)]
-    fn defuzzify(&self, strengths: &[f64]) -> f64 {
+    fn fire_groups<F: Fn(&[f64; MAX_TERMS], usize, usize) -> f64>(
+        &self,
+        eval: &mut Evaluation,
+        group_strength: F,
+    ) -> f64 {
+        let mu: &[f64; MAX_TERMS] = &eval.memberships;
         let mut numerator = 0.0;
         let mut denominator = 0.0;
-        for (&mu, &value) in strengths.iter().zip(&self.output_values) {
-            numerator += mu * value;
-            denominator += mu;
+        let mut start = 0;
+        for ((slot, &end), &value) in eval
+            .strengths
+            .iter_mut()
+            .zip(&self.output_rule_ends)
+            .zip(&self.output_values)
+        {
+            let end = end as usize;
+            let strength = group_strength(mu, start, end);
+            start = end;
+            *slot = strength;
+            numerator += strength * value;
+            denominator += strength;
         }
         if denominator > 0.0 {
             numerator / denominator

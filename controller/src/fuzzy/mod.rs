@@ -24,5 +24,5 @@
 mod engine;
 pub mod rule_base;
 
-pub use engine::{Aggregation, AndOperator, Evaluation, FuzzyEngine, Term};
+pub use engine::{Aggregation, AndOperator, Evaluation, FuzzyEngine, MAX_INPUTS, MAX_TERMS, Term};
 pub use rule_base::PAPER_RULE_BASE;

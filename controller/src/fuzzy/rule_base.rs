@@ -23,12 +23,14 @@
 //! corners, a universe that its terms leave uncovered, a missing or duplicated
 //! rule for a combination of terms, and duplicate names.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use serde::Deserialize;
 
-use super::engine::{Aggregation, AndOperator, FuzzyEngine, InputVariable, Term};
+use super::engine::{
+    Aggregation, AndOperator, FuzzyEngine, InputVariable, MAX_INPUTS, MAX_TERMS, Term,
+};
 use crate::config::{ConfigError, InvalidValue, load_toml, parse_toml};
 
 /// The paper's rule base (SPEC.md section 2), the built-in default.
@@ -127,8 +129,13 @@ impl FuzzyEngine {
 impl RuleBaseFile {
     /// Checks the rule base and lays it out for evaluation.
     pub fn validate(&self) -> Result<FuzzyEngine, InvalidValue> {
-        if self.inputs.is_empty() {
-            return Err(InvalidValue::new("", "inputs", "[]", "at least one input"));
+        if self.inputs.is_empty() || self.inputs.len() > MAX_INPUTS {
+            return Err(InvalidValue::new(
+                "",
+                "inputs",
+                format!("{} inputs", self.inputs.len()),
+                format!("1 to {MAX_INPUTS} inputs"),
+            ));
         }
         let mut inputs = Vec::with_capacity(self.inputs.len());
         let mut terms = Vec::new();
@@ -144,6 +151,14 @@ impl RuleBaseFile {
             }
             let first_term = terms.len();
             terms.extend(validate_input(input, &prefix)?);
+            if terms.len() > MAX_TERMS {
+                return Err(InvalidValue::new(
+                    &prefix,
+                    "terms",
+                    format!("{} terms in all", terms.len()),
+                    format!("at most {MAX_TERMS} terms over all inputs"),
+                ));
+            }
             inputs.push(InputVariable {
                 name: input.name.clone(),
                 min: input.universe[0],
@@ -154,7 +169,12 @@ impl RuleBaseFile {
         }
 
         if self.outputs.is_empty() {
-            return Err(InvalidValue::new("", "outputs", "[]", "at least one output term"));
+            return Err(InvalidValue::new(
+                "",
+                "outputs",
+                "[]",
+                "at least one output term",
+            ));
         }
         for (index, output) in self.outputs.iter().enumerate() {
             let prefix = format!("outputs[{index}].");
@@ -167,46 +187,56 @@ impl RuleBaseFile {
                 ));
             }
             if !output.value.is_finite() {
-                return Err(InvalidValue::new(&prefix, "value", output.value, "a finite number"));
+                return Err(InvalidValue::new(
+                    &prefix,
+                    "value",
+                    output.value,
+                    "a finite number",
+                ));
             }
         }
         let output_names: Vec<String> = self.outputs.iter().map(|o| o.name.clone()).collect();
         let output_index = |name: &str, prefix: &str, key: &str| {
-            output_names
-                .iter()
-                .position(|n| n == name)
-                .ok_or_else(|| {
-                    InvalidValue::new(
-                        prefix,
-                        key,
-                        format!("{name:?}"),
-                        format!("one of {}", output_names.join(", ")),
-                    )
-                })
+            output_names.iter().position(|n| n == name).ok_or_else(|| {
+                InvalidValue::new(
+                    prefix,
+                    key,
+                    format!("{name:?}"),
+                    format!("one of {}", output_names.join(", ")),
+                )
+            })
         };
         let fault_output = output_index(&self.fault_output, "", "fault_output")?;
 
-        let (rule_terms, rule_outputs) = self.validate_rules(&inputs, &output_index)?;
+        let rule_table = self.validate_rules(&inputs, &output_index)?;
+        let term_inputs = inputs
+            .iter()
+            .enumerate()
+            .flat_map(|(i, input)| std::iter::repeat_n(i as u8, input.term_names.len()))
+            .collect();
+        let (rule_terms, output_rule_ends) =
+            group_by_output(&rule_table, &inputs, self.outputs.len());
         Ok(FuzzyEngine {
             inputs,
             terms,
             output_values: self.outputs.iter().map(|o| o.value).collect(),
             output_names,
+            term_inputs,
             rule_terms,
-            rule_outputs,
+            output_rule_ends,
             and: self.and,
             aggregation: self.aggregation,
             fault_output,
         })
     }
 
-    /// Resolves every rule to term indices and checks that each combination
-    /// of input terms has exactly one rule.
+    /// Resolves every rule to its place in the dense rule table and checks
+    /// that each combination of input terms has exactly one rule.
     fn validate_rules(
         &self,
         inputs: &[InputVariable],
         output_index: &dyn Fn(&str, &str, &str) -> Result<usize, InvalidValue>,
-    ) -> Result<(Vec<u32>, Vec<u32>), InvalidValue> {
+    ) -> Result<Vec<u32>, InvalidValue> {
         let combinations = inputs
             .iter()
             .try_fold(1usize, |n, i| n.checked_mul(i.term_names.len()))
@@ -219,66 +249,90 @@ impl RuleBaseFile {
                     format!("at most {MAX_COMBINATIONS} combinations of input terms"),
                 )
             })?;
-        let mut rule_terms = Vec::with_capacity(self.rules.len() * inputs.len());
-        let mut rule_outputs = Vec::with_capacity(self.rules.len());
-        // Which rule covers each combination, keyed by the term indices.
-        let mut covered: HashMap<Vec<u32>, usize> = HashMap::with_capacity(self.rules.len());
+        const UNSET: u32 = u32::MAX;
+        let mut table = vec![UNSET; combinations];
+        // Which rule filled each slot, for the duplicate message.
+        let mut filled_by = vec![0usize; combinations];
         for (index, rule) in self.rules.iter().enumerate() {
             let prefix = format!("rules[{index}].");
-            if let Some(unknown) = rule.when.keys().find(|k| !inputs.iter().any(|i| &i.name == *k)) {
+            let when_prefix = format!("{prefix}when.");
+            if let Some(unknown) = rule
+                .when
+                .keys()
+                .find(|k| !inputs.iter().any(|i| &i.name == *k))
+            {
+                let names: Vec<&str> = inputs.iter().map(|i| i.name.as_str()).collect();
                 return Err(InvalidValue::new(
-                    &format!("{prefix}when."),
+                    &when_prefix,
                     unknown,
                     format!("{:?}", rule.when[unknown]),
-                    format!(
-                        "only inputs {}",
-                        inputs.iter().map(|i| i.name.as_str()).collect::<Vec<_>>().join(", ")
-                    ),
+                    format!("only inputs {}", names.join(", ")),
                 ));
             }
-            let mut key = Vec::with_capacity(inputs.len());
+            let mut slot = 0;
             for input in inputs {
+                let allowed = || format!("one of {}", input.term_names.join(", "));
                 let term = rule.when.get(&input.name).ok_or_else(|| {
-                    InvalidValue::new(
-                        &format!("{prefix}when."),
-                        &input.name,
-                        "missing",
-                        format!("one of {}", input.term_names.join(", ")),
-                    )
+                    InvalidValue::new(&when_prefix, &input.name, "missing", allowed())
                 })?;
-                let position = input.term_names.iter().position(|t| t == term).ok_or_else(|| {
-                    InvalidValue::new(
-                        &format!("{prefix}when."),
-                        &input.name,
-                        format!("{term:?}"),
-                        format!("one of {}", input.term_names.join(", ")),
-                    )
-                })?;
-                key.push((input.first_term + position) as u32);
+                let local = input
+                    .term_names
+                    .iter()
+                    .position(|t| t == term)
+                    .ok_or_else(|| {
+                        InvalidValue::new(&when_prefix, &input.name, format!("{term:?}"), allowed())
+                    })?;
+                slot = slot * input.term_names.len() + local;
             }
             let output = output_index(&rule.then, &prefix, "then")?;
-            if let Some(first) = covered.insert(key.clone(), index) {
+            if table[slot] != UNSET {
                 return Err(InvalidValue::new(
                     &prefix,
                     "when",
                     describe_when(rule),
-                    format!("a combination no other rule has (rules[{first}] has it)"),
+                    format!(
+                        "a combination no other rule has (rules[{}] has it)",
+                        filled_by[slot]
+                    ),
                 ));
             }
-            rule_terms.extend_from_slice(&key);
-            rule_outputs.push(output as u32);
+            table[slot] = output as u32;
+            filled_by[slot] = index;
         }
-        if covered.len() < combinations {
-            let missing = first_missing_combination(inputs, &covered);
+        if let Some(missing) = table.iter().position(|&o| o == UNSET) {
             return Err(InvalidValue::new(
                 "",
                 "rules",
-                format!("no rule for {missing}"),
+                format!("no rule for {}", describe_combination(inputs, missing)),
                 "one rule for every combination of input terms",
             ));
         }
-        Ok((rule_terms, rule_outputs))
+        Ok(table)
     }
+}
+
+/// Lays the dense rule table out as term indices per rule, grouped by the
+/// output term concluded, and returns where each group ends.
+fn group_by_output(table: &[u32], inputs: &[InputVariable], outputs: usize) -> (Vec<u8>, Vec<u32>) {
+    let mut terms = Vec::with_capacity(table.len() * inputs.len());
+    let mut ends = Vec::with_capacity(outputs);
+    let mut rules = 0;
+    for output in 0..outputs as u32 {
+        for (slot, _) in table.iter().enumerate().filter(|&(_, &o)| o == output) {
+            let start = terms.len();
+            let mut rest = slot;
+            for input in inputs.iter().rev() {
+                let n = input.term_names.len();
+                // Validation caps the terms at MAX_TERMS (256), so they fit a u8.
+                terms.push((input.first_term + rest % n) as u8);
+                rest /= n;
+            }
+            terms[start..].reverse();
+            rules += 1;
+        }
+        ends.push(rules);
+    }
+    (terms, ends)
 }
 
 fn describe_when(rule: &RuleFile) -> String {
@@ -289,37 +343,16 @@ fn describe_when(rule: &RuleFile) -> String {
         .join(", ")
 }
 
-/// The first combination (in term order) no rule covers, described.
-fn first_missing_combination(inputs: &[InputVariable], covered: &HashMap<Vec<u32>, usize>) -> String {
-    let mut digits = vec![0usize; inputs.len()];
-    loop {
-        let key: Vec<u32> = inputs
-            .iter()
-            .zip(&digits)
-            .map(|(i, &d)| (i.first_term + d) as u32)
-            .collect();
-        if !covered.contains_key(&key) {
-            return inputs
-                .iter()
-                .zip(&digits)
-                .map(|(i, &d)| format!("{} = {:?}", i.name, i.term_names[d]))
-                .collect::<Vec<_>>()
-                .join(", ");
-        }
-        // Next combination, last input fastest.
-        let mut position = inputs.len();
-        loop {
-            if position == 0 {
-                return "an unknown combination".to_string();
-            }
-            position -= 1;
-            digits[position] += 1;
-            if digits[position] < inputs[position].term_names.len() {
-                break;
-            }
-            digits[position] = 0;
-        }
+/// The terms of the combination at `slot` of the dense rule table.
+fn describe_combination(inputs: &[InputVariable], mut slot: usize) -> String {
+    let mut parts = Vec::with_capacity(inputs.len());
+    for input in inputs.iter().rev() {
+        let n = input.term_names.len();
+        parts.push(format!("{} = {:?}", input.name, input.term_names[slot % n]));
+        slot /= n;
     }
+    parts.reverse();
+    parts.join(", ")
 }
 
 fn validate_input(input: &InputFile, prefix: &str) -> Result<Vec<Term>, InvalidValue> {
@@ -333,7 +366,12 @@ fn validate_input(input: &InputFile, prefix: &str) -> Result<Vec<Term>, InvalidV
         ));
     }
     if input.terms.is_empty() {
-        return Err(InvalidValue::new(prefix, "terms", "[]", "at least one term"));
+        return Err(InvalidValue::new(
+            prefix,
+            "terms",
+            "[]",
+            "at least one term",
+        ));
     }
     let mut terms = Vec::with_capacity(input.terms.len());
     for (index, term) in input.terms.iter().enumerate() {
@@ -379,7 +417,7 @@ fn validate_input(input: &InputFile, prefix: &str) -> Result<Vec<Term>, InvalidV
                 format!("corners inside the universe [{min}, {max}]"),
             ));
         }
-        terms.push(Term { a, b, c, d });
+        terms.push(Term::new(a, b, c, d));
     }
     if let Some(gap) = first_uncovered_point(&terms, min, max) {
         return Err(InvalidValue::new(
@@ -398,6 +436,7 @@ fn validate_input(input: &InputFile, prefix: &str) -> Result<Vec<Term>, InvalidV
 /// so the universe is covered when, walking from `min` to `max`, each point
 /// reached lies inside some term's positive set.
 fn first_uncovered_point(terms: &[Term], min: f64, max: f64) -> Option<f64> {
+    let corners: Vec<[f64; 4]> = terms.iter().map(Term::corners).collect();
     // The walk: `reach` is covered up to, and `closed` says whether `reach`
     // itself is covered.
     let mut reach = min;
@@ -405,17 +444,17 @@ fn first_uncovered_point(terms: &[Term], min: f64, max: f64) -> Option<f64> {
     loop {
         // Extend the covered stretch as far as any term carries it.
         let mut advanced = false;
-        for t in terms {
+        for &[a, b, c, d] in &corners {
             // Positive set: (a, d) union [b, c].
-            let starts_ok = t.a < reach || (t.a == reach && closed) || (t.b <= reach && reach <= t.c);
+            let starts_ok = a < reach || (a == reach && closed) || (b <= reach && reach <= c);
             if !starts_ok {
                 continue;
             }
-            if t.d > reach {
-                reach = t.d;
-                closed = t.c == t.d;
+            if d > reach {
+                reach = d;
+                closed = c == d;
                 advanced = true;
-            } else if t.d == reach && t.c == t.d && !closed {
+            } else if d == reach && c == d && !closed {
                 closed = true;
                 advanced = true;
             }
@@ -434,12 +473,16 @@ mod tests {
     use super::*;
 
     fn tri(a: f64, b: f64, c: f64) -> Term {
-        Term { a, b, c: b, d: c }
+        Term::new(a, b, b, c)
     }
 
     #[test]
     fn the_paper_partitions_cover_their_universes() {
-        let distance = [tri(0.0, 0.0, 500.0), tri(0.0, 500.0, 1000.0), tri(500.0, 1000.0, 1000.0)];
+        let distance = [
+            tri(0.0, 0.0, 500.0),
+            tri(0.0, 500.0, 1000.0),
+            tri(500.0, 1000.0, 1000.0),
+        ];
         assert_eq!(first_uncovered_point(&distance, 0.0, 1000.0), None);
     }
 
