@@ -1,7 +1,54 @@
 //! The algorithms of dodger (SPEC.md), pure and deterministic, with no IPC.
+//!
+//! - [`tracking`]: scan to tracks, the major obstacle and the controller
+//!   inputs (SPEC.md section 1), and the free space for steering;
+//! - [`fuzzy`]: a general Sugeno engine whose default rule base is the
+//!   paper's (section 2);
+//! - [`supervisor`]: the stopping-distance speed cap (section 2b);
+//! - [`steering`] and [`path`]: local target and Eq. 1 (section 3);
+//! - [`velocity`]: the fuzzy velocity controller stage built from those;
+//! - [`pipeline`]: both stages in one call, and [`pipeline::ControllerConfig`],
+//!   the configuration every stage is built from.
+//!
+//! Messages in and out are the fixed-size structs of `ipc-types`, so the
+//! services write them straight into shared memory. Every stage allocates in
+//! `new` and never in `step`.
+//!
+//! ```
+//! use controller::fuzzy::FuzzyEngine;
+//! use controller::pipeline::{ControllerConfig, Pipeline};
+//! use controller::robot::RobotParams;
+//! use controller::geometry::RobotState;
+//! use ipc_types::{LaserScan, TrackedObstacles, VelocityCommand, Zeroable};
+//! use nalgebra::Point2;
+//!
+//! let config = ControllerConfig::default();
+//! let velocity = config
+//!     .velocity(RobotParams::default(), std::path::Path::new("."), "<doc>")
+//!     .unwrap();
+//! let mut pipeline = Pipeline::new(config.tracking.clone(), velocity, &[Point2::new(5.0, 0.0)]);
+//!
+//! // An empty 360-degree scan: nothing in sight, so the robot drives fast.
+//! let mut scan = LaserScan::zeroed();
+//! scan.angle_min_rad = -std::f32::consts::PI;
+//! scan.angle_increment_rad = std::f32::consts::TAU / 360.0;
+//! scan.range_min_m = 0.05;
+//! scan.range_max_m = 8.0;
+//! scan.set_ranges(&[f32::INFINITY; 360]);
+//! let mut obstacles = TrackedObstacles::zeroed();
+//! let mut command = VelocityCommand::zeroed();
+//! pipeline.step(&scan, &RobotState::default(), &mut obstacles, &mut command);
+//! assert_eq!(command.fuzzy_output, 7.0);
+//! assert!((command.v_wmr_m_s - 0.7).abs() < 1e-12);
+//! ```
 
 pub mod config;
 pub mod fuzzy;
 pub mod geometry;
+pub mod path;
+pub mod pipeline;
 pub mod robot;
+pub mod steering;
+pub mod supervisor;
 pub mod tracking;
+pub mod velocity;

@@ -59,10 +59,22 @@ fn closing_memberships_at_corners_and_midpoints_match_the_spec() {
 #[test]
 fn inputs_outside_the_universes_are_clamped_to_them() {
     let e = paper();
-    assert_eq!(memberships(&e, DISTANCE, -40.0), memberships(&e, DISTANCE, 0.0));
-    assert_eq!(memberships(&e, DISTANCE, 5e6), memberships(&e, DISTANCE, 1000.0));
-    assert_eq!(memberships(&e, CLOSING, -900.0), memberships(&e, CLOSING, -500.0));
-    assert_eq!(memberships(&e, CLOSING, f64::INFINITY), memberships(&e, CLOSING, 500.0));
+    assert_eq!(
+        memberships(&e, DISTANCE, -40.0),
+        memberships(&e, DISTANCE, 0.0)
+    );
+    assert_eq!(
+        memberships(&e, DISTANCE, 5e6),
+        memberships(&e, DISTANCE, 1000.0)
+    );
+    assert_eq!(
+        memberships(&e, CLOSING, -900.0),
+        memberships(&e, CLOSING, -500.0)
+    );
+    assert_eq!(
+        memberships(&e, CLOSING, f64::INFINITY),
+        memberships(&e, CLOSING, 500.0)
+    );
     assert_eq!(output(&e, 1e9, -1e9), 7.0);
 }
 
@@ -178,7 +190,10 @@ proptest! {
 
 /// The paper's file with one textual change, parsed.
 fn parse_changed(from: &str, to: &str) -> String {
-    assert!(PAPER_RULE_BASE.contains(from), "test edit {from:?} not found");
+    assert!(
+        PAPER_RULE_BASE.contains(from),
+        "test edit {from:?} not found"
+    );
     let text = PAPER_RULE_BASE.replacen(from, to, 1);
     match FuzzyEngine::parse(&text, "rules.toml") {
         Ok(_) => panic!("the changed rule base was accepted"),
@@ -192,7 +207,10 @@ fn an_unknown_term_in_a_rule_is_rejected_naming_the_key() {
         "when = { distance = \"low\", closing = \"closing\" }",
         "when = { distance = \"lowish\", closing = \"closing\" }",
     );
-    assert!(err.starts_with("rules.toml: key `rules[0].when.distance` = \"lowish\""), "{err}");
+    assert!(
+        err.starts_with("rules.toml: key `rules[0].when.distance` = \"lowish\""),
+        "{err}"
+    );
     assert!(err.contains("one of low, medium, high"), "{err}");
 }
 
@@ -211,7 +229,10 @@ fn a_rule_missing_an_input_is_rejected_naming_the_key() {
         "when = { distance = \"low\", closing = \"closing\" }",
         "when = { distance = \"low\" }",
     );
-    assert!(err.contains("key `rules[0].when.closing` = missing"), "{err}");
+    assert!(
+        err.contains("key `rules[0].when.closing` = missing"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -226,7 +247,10 @@ fn a_term_outside_its_universe_is_rejected_naming_the_key() {
         "{ name = \"high\", triangle = [500.0, 1000.0, 1000.0] }",
         "{ name = \"high\", triangle = [500.0, 1000.0, 1200.0] }",
     );
-    assert!(err.contains("key `inputs[0].terms[2].triangle` = [500, 1000, 1200]"), "{err}");
+    assert!(
+        err.contains("key `inputs[0].terms[2].triangle` = [500, 1000, 1200]"),
+        "{err}"
+    );
     assert!(err.contains("inside the universe [0, 1000]"), "{err}");
 }
 
@@ -243,16 +267,25 @@ fn a_universe_its_terms_do_not_cover_is_rejected_naming_the_key() {
         "{ name = \"medium\", triangle = [0.0, 500.0, 800.0] }",
         1,
     );
-    let err = FuzzyEngine::parse(&text, "rules.toml").unwrap_err().to_string();
-    assert!(err.contains("key `inputs[0].terms` = no term above 0 at 800"), "{err}");
+    let err = FuzzyEngine::parse(&text, "rules.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("key `inputs[0].terms` = no term above 0 at 800"),
+        "{err}"
+    );
     assert!(err.contains("covers the universe [0, 1000]"), "{err}");
 }
 
 #[test]
 fn a_missing_rule_for_a_combination_is_rejected_naming_it() {
-    let rule = "[[rules]]\nwhen = { distance = \"medium\", closing = \"away\" }\nthen = \"average\"\n";
+    let rule =
+        "[[rules]]\nwhen = { distance = \"medium\", closing = \"away\" }\nthen = \"average\"\n";
     let err = parse_changed(rule, "");
-    assert!(err.contains("key `rules` = no rule for distance = \"medium\", closing = \"away\""), "{err}");
+    assert!(
+        err.contains("key `rules` = no rule for distance = \"medium\", closing = \"away\""),
+        "{err}"
+    );
 }
 
 #[test]
@@ -300,9 +333,18 @@ fn an_engine_with_three_inputs_evaluates_every_rule() {
     // A one-term third input that is always fully true leaves the outputs
     // of the paper unchanged.
     let mut text = String::from(PAPER_RULE_BASE);
-    text = text.replace("closing = \"closing\" }", "closing = \"closing\", light = \"any\" }");
-    text = text.replace("closing = \"stationary\" }", "closing = \"stationary\", light = \"any\" }");
-    text = text.replace("closing = \"away\" }", "closing = \"away\", light = \"any\" }");
+    text = text.replace(
+        "closing = \"closing\" }",
+        "closing = \"closing\", light = \"any\" }",
+    );
+    text = text.replace(
+        "closing = \"stationary\" }",
+        "closing = \"stationary\", light = \"any\" }",
+    );
+    text = text.replace(
+        "closing = \"away\" }",
+        "closing = \"away\", light = \"any\" }",
+    );
     text.push_str(
         "\n[[inputs]]\nname = \"light\"\nuniverse = [0.0, 1.0]\nterms = [{ name = \"any\", trapezoid = [0.0, 0.0, 1.0, 1.0] }]\n",
     );

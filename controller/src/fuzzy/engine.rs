@@ -318,12 +318,8 @@ impl FuzzyEngine {
         eval.output = match (self.and, self.aggregation) {
             (AndOperator::Min, Aggregation::Max) => self.fire::<MinAnd, MaxAggregate>(eval),
             (AndOperator::Min, Aggregation::Sum) => self.fire::<MinAnd, SumAggregate>(eval),
-            (AndOperator::Product, Aggregation::Max) => {
-                self.fire::<ProductAnd, MaxAggregate>(eval)
-            }
-            (AndOperator::Product, Aggregation::Sum) => {
-                self.fire::<ProductAnd, SumAggregate>(eval)
-            }
+            (AndOperator::Product, Aggregation::Max) => self.fire::<ProductAnd, MaxAggregate>(eval),
+            (AndOperator::Product, Aggregation::Sum) => self.fire::<ProductAnd, SumAggregate>(eval),
         };
         eval.output
     }
@@ -370,11 +366,9 @@ impl FuzzyEngine {
             self.rule_terms[group_start * n..group_end * n]
                 .chunks_exact(n)
                 .map(|terms| {
-                    terms[1..]
-                        .iter()
-                        .fold(mu[usize::from(terms[0])], |s, &t| {
-                            A::and(s, mu[usize::from(t)])
-                        })
+                    terms[1..].iter().fold(mu[usize::from(terms[0])], |s, &t| {
+                        A::and(s, mu[usize::from(t)])
+                    })
                 })
                 .fold(0.0, G::aggregate)
         })

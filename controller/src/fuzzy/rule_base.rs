@@ -401,7 +401,7 @@ fn validate_input(input: &InputFile, prefix: &str) -> Result<Vec<Term>, InvalidV
             "triangle" => format!("[{a}, {b}, {d}]"),
             _ => format!("[{a}, {b}, {c}, {d}]"),
         };
-        if !corners.iter().all(|v| v.is_finite()) || !(a <= b && b <= c && c <= d && a < d) {
+        if !(corners.iter().all(|v| v.is_finite()) && a <= b && b <= c && c <= d && a < d) {
             return Err(InvalidValue::new(
                 &term_prefix,
                 key,

@@ -1,0 +1,77 @@
+//! Following a preplanned path: a list of waypoints, the last one the goal
+//! (SPEC.md section 3; planning the path is out of scope).
+
+use nalgebra::Point2;
+
+/// Progress along a list of waypoints in the odometry frame, m.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathFollower {
+    waypoints: Vec<Point2<f64>>,
+    next: usize,
+    tolerance_m: f64,
+}
+
+impl PathFollower {
+    /// A follower at the start of `waypoints`; a waypoint counts as reached
+    /// within `tolerance_m` of it.
+    pub fn new(waypoints: &[Point2<f64>], tolerance_m: f64) -> Self {
+        Self {
+            waypoints: waypoints.to_vec(),
+            next: 0,
+            tolerance_m,
+        }
+    }
+
+    /// Replaces the path and starts again from its first waypoint. Reuses
+    /// the buffer, so a path no longer than the previous ones allocates nothing.
+    pub fn set_path(&mut self, waypoints: &[Point2<f64>]) {
+        self.waypoints.clear();
+        self.waypoints.extend_from_slice(waypoints);
+        self.next = 0;
+    }
+
+    /// Marks every waypoint within tolerance of `position` in turn as reached
+    /// and returns the one to head for now, or `None` once the goal is reached.
+    pub fn advance(&mut self, position: Point2<f64>) -> Option<Point2<f64>> {
+        while let Some(&waypoint) = self.waypoints.get(self.next) {
+            if (waypoint - position).norm() > self.tolerance_m {
+                return Some(waypoint);
+            }
+            self.next += 1;
+        }
+        None
+    }
+
+    /// Index of the waypoint being approached (the waypoint count once done).
+    pub fn next_index(&self) -> usize {
+        self.next
+    }
+
+    /// Whether the last waypoint has been reached.
+    pub fn done(&self) -> bool {
+        self.next >= self.waypoints.len()
+    }
+
+    /// The waypoints, m.
+    pub fn waypoints(&self) -> &[Point2<f64>] {
+        &self.waypoints
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reached_waypoints_are_passed_in_order_until_the_goal() {
+        let mut path = PathFollower::new(&[Point2::new(1.0, 0.0), Point2::new(2.0, 0.0)], 0.15);
+        assert_eq!(path.advance(Point2::origin()), Some(Point2::new(1.0, 0.0)));
+        assert_eq!(
+            path.advance(Point2::new(0.9, 0.0)),
+            Some(Point2::new(2.0, 0.0))
+        );
+        assert_eq!(path.next_index(), 1);
+        assert_eq!(path.advance(Point2::new(1.95, 0.05)), None);
+        assert!(path.done());
+    }
+}

@@ -1,0 +1,110 @@
+//! The whole per-scan algorithm in one call, as the lockstep simulation runs
+//! it, and the controller configuration every stage is built from.
+//!
+//! `(scan, robot state at scan time) -> (tracks, major obstacle, controller
+//! inputs, memberships, wheel command)`. The service set runs the same two
+//! stages, [`Tracker`] and [`VelocityController`], in separate processes;
+//! here they are chained directly. Every buffer is allocated in
+//! [`Pipeline::new`]; [`Pipeline::step`] allocates nothing.
+
+use std::path::Path;
+
+use ipc_types::{LaserScan, TrackedObstacles, VelocityCommand};
+use nalgebra::Point2;
+use serde::Deserialize;
+
+use crate::config::{ConfigError, InvalidValue};
+use crate::geometry::RobotState;
+use crate::robot::RobotParams;
+use crate::steering::SteeringConfig;
+use crate::supervisor::SupervisorConfig;
+use crate::tracking::{Tracker, TrackingConfig};
+use crate::velocity::{FuzzyConfig, VelocityConfig, VelocityController};
+
+/// The controller's parameters (SPEC.md): the `[controller]` table of a
+/// scenario or of `dodger.toml`. Every key is optional; the defaults are
+/// SPEC.md's.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerConfig {
+    /// Obstacle tracking (SPEC.md section 1).
+    pub tracking: TrackingConfig,
+    /// The fuzzy velocity controller (section 2).
+    pub fuzzy: FuzzyConfig,
+    /// Steering (section 3).
+    pub steering: SteeringConfig,
+    /// The safety supervisor (section 2b).
+    pub supervisor: SupervisorConfig,
+}
+
+impl ControllerConfig {
+    /// Checks every section; `prefix` is the keys' dotted path (e.g. `controller.`).
+    pub fn validate(&self, prefix: &str) -> Result<(), InvalidValue> {
+        self.tracking.validate(&format!("{prefix}tracking."))?;
+        self.fuzzy.validate(&format!("{prefix}fuzzy."))?;
+        self.steering.validate(&format!("{prefix}steering."))?;
+        self.supervisor.validate(&format!("{prefix}supervisor."))
+    }
+
+    /// The velocity stage's configuration: loads the rule base, with a
+    /// relative `fuzzy.rules` path taken from `base_dir`.
+    pub fn velocity(
+        &self,
+        robot: RobotParams,
+        base_dir: &Path,
+        file_label: &str,
+    ) -> Result<VelocityConfig, ConfigError> {
+        Ok(VelocityConfig {
+            engine: self.fuzzy.engine(base_dir, file_label)?,
+            speed_scale: self.fuzzy.speed_scale,
+            steering: self.steering.clone(),
+            supervisor: self.supervisor.clone(),
+            robot,
+        })
+    }
+}
+
+/// Tracker and velocity controller chained, for one process.
+#[derive(Debug)]
+pub struct Pipeline {
+    tracker: Tracker,
+    controller: VelocityController,
+}
+
+impl Pipeline {
+    /// A pipeline following `waypoints` (odometry frame, m).
+    pub fn new(
+        tracking: TrackingConfig,
+        velocity: VelocityConfig,
+        waypoints: &[Point2<f64>],
+    ) -> Self {
+        Self {
+            tracker: Tracker::new(tracking, velocity.robot),
+            controller: VelocityController::new(velocity, waypoints),
+        }
+    }
+
+    /// One scan through both stages. `robot` is the robot state at the
+    /// scan's time; `obstacles` and `command` receive the stages' messages
+    /// (all fields but `header.seq` and `header.publish_time_ns`).
+    pub fn step(
+        &mut self,
+        scan: &LaserScan,
+        robot: &RobotState,
+        obstacles: &mut TrackedObstacles,
+        command: &mut VelocityCommand,
+    ) {
+        self.tracker.step(scan, robot, obstacles);
+        self.controller.step(obstacles, robot, command);
+    }
+
+    /// The tracking stage.
+    pub fn tracker(&self) -> &Tracker {
+        &self.tracker
+    }
+
+    /// The velocity stage.
+    pub fn controller(&self) -> &VelocityController {
+        &self.controller
+    }
+}

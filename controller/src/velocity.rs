@@ -1,0 +1,293 @@
+//! The fuzzy velocity controller stage: from the tracker's obstacle list and
+//! the robot's state to a wheel command (SPEC.md sections 2, 2b and 3).
+//!
+//! Per call: follow the path to the current waypoint; evaluate the fuzzy
+//! rule base on the major obstacle's distance and closing speed; cap the
+//! speed with the safety supervisor; choose the local target (waypoint or
+//! gap); turn the speed into wheel speeds with Eq. 1. Every fault (stale or
+//! faulty perception, a non-finite state, a blocked way) gives zero speed.
+
+use std::path::{Path, PathBuf};
+
+use ipc_types::{
+    CommandStatus, MAX_FUZZY_INPUTS, MAX_FUZZY_TERMS, PerceptionStatus, TargetKind,
+    TrackedObstacles, VelocityCommand,
+};
+use nalgebra::Point2;
+use serde::Deserialize;
+
+use crate::config::{ConfigError, InvalidValue, check_positive};
+use crate::fuzzy::{Aggregation, AndOperator, Evaluation, FuzzyEngine};
+use crate::geometry::{Pose2, RobotState};
+use crate::path::PathFollower;
+use crate::robot::RobotParams;
+use crate::steering::{LocalTarget, Steering, SteeringConfig};
+use crate::supervisor::{Supervisor, SupervisorConfig};
+
+/// Section `[fuzzy]` of the controller configuration.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FuzzyConfig {
+    /// A rule-base file (relative to the configuration file); none takes the
+    /// built-in paper rule base.
+    pub rules: Option<PathBuf>,
+    /// Overrides the rule base's AND operator.
+    pub and: Option<AndOperator>,
+    /// Overrides the rule base's aggregation.
+    pub aggregation: Option<Aggregation>,
+    /// The speed command is `speed_scale` times the defuzzified output, (m/s) per unit.
+    pub speed_scale: f64,
+}
+
+impl Default for FuzzyConfig {
+    fn default() -> Self {
+        Self {
+            rules: None,
+            and: None,
+            aggregation: None,
+            speed_scale: 0.1,
+        }
+    }
+}
+
+/// Name of the distance input the controller feeds (mm).
+pub const DISTANCE_INPUT: &str = "distance";
+/// Name of the closing-speed input the controller feeds (mm/s).
+pub const CLOSING_INPUT: &str = "closing";
+
+impl FuzzyConfig {
+    /// Checks the plain fields; `prefix` is the keys' dotted path.
+    pub fn validate(&self, prefix: &str) -> Result<(), InvalidValue> {
+        check_positive(prefix, "speed_scale", self.speed_scale, 10.0)
+    }
+
+    /// Loads the rule base (`rules` resolved against `base_dir`), applies the
+    /// operator overrides and checks that it has the two inputs the
+    /// controller feeds and fits the command message.
+    pub fn engine(&self, base_dir: &Path, file_label: &str) -> Result<FuzzyEngine, ConfigError> {
+        let engine = match &self.rules {
+            Some(rules) => FuzzyEngine::load(&base_dir.join(rules))?,
+            None => FuzzyEngine::paper(),
+        };
+        let and = self.and.unwrap_or(engine.and_operator());
+        let aggregation = self.aggregation.unwrap_or(engine.aggregation());
+        let engine = engine.with_operators(and, aggregation);
+        let invalid = |key: &str, value: String, allowed: &str| {
+            ConfigError::invalid(file_label, InvalidValue::new("fuzzy.", key, value, allowed))
+        };
+        let shown = self
+            .rules
+            .as_ref()
+            .map_or_else(|| "<built-in>".to_string(), |p| p.display().to_string());
+        if engine.input_count() != 2
+            || engine.input_index(DISTANCE_INPUT) != Some(0)
+            || engine.input_index(CLOSING_INPUT) != Some(1)
+        {
+            return Err(invalid(
+                "rules",
+                shown,
+                "a rule base whose inputs are `distance` (mm) then `closing` (mm/s)",
+            ));
+        }
+        let widest = (0..2)
+            .map(|i| engine.term_names(i).len())
+            .max()
+            .unwrap_or(0);
+        if widest > MAX_FUZZY_TERMS || engine.output_names().len() > MAX_FUZZY_TERMS {
+            return Err(invalid(
+                "rules",
+                shown,
+                "at most 8 terms per input and 8 output terms (the command message's capacity)",
+            ));
+        }
+        Ok(engine)
+    }
+}
+
+/// Everything the velocity controller stage needs besides the path.
+#[derive(Debug, Clone)]
+pub struct VelocityConfig {
+    /// The fuzzy rule base, loaded.
+    pub engine: FuzzyEngine,
+    /// Speed per unit of fuzzy output, (m/s) per unit.
+    pub speed_scale: f64,
+    /// Steering parameters.
+    pub steering: SteeringConfig,
+    /// Supervisor parameters.
+    pub supervisor: SupervisorConfig,
+    /// The robot.
+    pub robot: RobotParams,
+}
+
+/// The fuzzy velocity controller stage.
+#[derive(Debug, Clone)]
+pub struct VelocityController {
+    engine: FuzzyEngine,
+    evaluation: Evaluation,
+    speed_scale: f64,
+    steering: Steering,
+    supervisor: Supervisor,
+    path: PathFollower,
+    robot: RobotParams,
+}
+
+impl VelocityController {
+    /// A controller following `waypoints` (odometry frame, m); all buffers
+    /// are allocated here.
+    pub fn new(config: VelocityConfig, waypoints: &[Point2<f64>]) -> Self {
+        let evaluation = config.engine.evaluation();
+        Self {
+            path: PathFollower::new(waypoints, config.steering.waypoint_tolerance_m),
+            steering: Steering::new(config.steering, config.robot),
+            supervisor: Supervisor::new(config.supervisor, &config.robot),
+            engine: config.engine,
+            evaluation,
+            speed_scale: config.speed_scale,
+            robot: config.robot,
+        }
+    }
+
+    /// The path being followed.
+    pub fn path(&self) -> &PathFollower {
+        &self.path
+    }
+
+    /// Replaces the path (no allocation if it is no longer than before).
+    pub fn set_path(&mut self, waypoints: &[Point2<f64>]) {
+        self.path.set_path(waypoints);
+    }
+
+    /// The fuzzy engine in use.
+    pub fn engine(&self) -> &FuzzyEngine {
+        &self.engine
+    }
+
+    /// One cycle: writes every field of `out` except `header.seq` and
+    /// `header.publish_time_ns` (the publisher's). `robot` is the newest
+    /// robot state; the perception's geometry is tied to its scan pose.
+    pub fn step(
+        &mut self,
+        perception: &TrackedObstacles,
+        robot: &RobotState,
+        out: &mut VelocityCommand,
+    ) {
+        out.header.origin_scan_seq = perception.header.origin_scan_seq;
+        out.header.origin_scan_time_ns = perception.header.origin_scan_time_ns;
+        out.distance_mm = perception.major.distance_mm;
+        out.closing_mm_s = perception.major.closing_mm_s;
+        out.v_cap_m_s = f64::INFINITY;
+        out.capped = 0;
+        out.waypoint_index = self.path.next_index() as u32;
+
+        let status = match perception.perception_status() {
+            PerceptionStatus::Ok => None,
+            PerceptionStatus::Stale => Some(CommandStatus::StalePerception),
+            PerceptionStatus::Fault => Some(CommandStatus::Fault),
+        };
+        let scan_pose = Pose2::new(
+            perception.robot_x_m,
+            perception.robot_y_m,
+            perception.robot_yaw_rad,
+        );
+        let status = status.or_else(|| {
+            (!robot.is_finite() || !scan_pose.is_finite()).then_some(CommandStatus::Fault)
+        });
+        if let Some(status) = status {
+            self.hold(out, status);
+            return;
+        }
+
+        let Some(waypoint) = self.path.advance(robot.pose.position()) else {
+            self.hold(out, CommandStatus::GoalReached);
+            return;
+        };
+        out.waypoint_index = self.path.next_index() as u32;
+
+        let fuzzy_output = self.engine.evaluate(
+            &[perception.major.distance_mm, perception.major.closing_mm_s],
+            &mut self.evaluation,
+        );
+        self.write_memberships(out);
+        let v_fuzzy = self.speed_scale * fuzzy_output;
+        let v_cap = self
+            .supervisor
+            .speed_cap(robot.pose.position(), perception.tracks());
+        let v_wmr = v_fuzzy
+            .min(v_cap)
+            .min(self.robot.max_wheel_speed_m_s)
+            .max(0.0);
+        out.fuzzy_output = fuzzy_output;
+        out.v_fuzzy_m_s = v_fuzzy;
+        out.v_cap_m_s = v_cap;
+        out.capped = u32::from(v_cap < v_fuzzy);
+
+        let (target, kind) =
+            match self
+                .steering
+                .local_target(&perception.free_space, &scan_pose, waypoint)
+            {
+                LocalTarget::Waypoint(target) => (target, TargetKind::Waypoint),
+                LocalTarget::Gap(target) => (target, TargetKind::Gap),
+                LocalTarget::Blocked => {
+                    out.target_x_m = waypoint.x;
+                    out.target_y_m = waypoint.y;
+                    self.stop(out, CommandStatus::Blocked);
+                    return;
+                }
+            };
+        let wheels = self.steering.wheels(&robot.pose, target, v_wmr);
+        out.status = CommandStatus::Drive as u32;
+        out.target_kind = kind as u32;
+        out.target_x_m = target.x;
+        out.target_y_m = target.y;
+        out.v_wmr_m_s = v_wmr;
+        out.phi_err_rad = wheels.phi_err_rad;
+        out.left_m_s = wheels.left_m_s;
+        out.right_m_s = wheels.right_m_s;
+    }
+
+    /// Zero speed with `status`, and no fuzzy evaluation this cycle.
+    fn hold(&self, out: &mut VelocityCommand, status: CommandStatus) {
+        out.fuzzy_output = 0.0;
+        out.v_fuzzy_m_s = 0.0;
+        out.fuzzy_input_count = 0;
+        out.fuzzy_output_count = 0;
+        out.input_memberships = [[0.0; MAX_FUZZY_TERMS]; MAX_FUZZY_INPUTS];
+        out.output_strengths = [0.0; MAX_FUZZY_TERMS];
+        out.target_x_m = 0.0;
+        out.target_y_m = 0.0;
+        self.stop(out, status);
+    }
+
+    /// Zero speed with `status`, keeping what was computed so far.
+    fn stop(&self, out: &mut VelocityCommand, status: CommandStatus) {
+        out.status = status as u32;
+        out.target_kind = TargetKind::None as u32;
+        out.v_wmr_m_s = 0.0;
+        out.phi_err_rad = 0.0;
+        out.left_m_s = 0.0;
+        out.right_m_s = 0.0;
+    }
+
+    fn write_memberships(&self, out: &mut VelocityCommand) {
+        let mu = self.evaluation.memberships();
+        out.fuzzy_input_count = self.engine.input_count() as u32;
+        out.input_memberships = [[0.0; MAX_FUZZY_TERMS]; MAX_FUZZY_INPUTS];
+        for (input, row) in out
+            .input_memberships
+            .iter_mut()
+            .enumerate()
+            .take(self.engine.input_count())
+        {
+            for (slot, &value) in row.iter_mut().zip(&mu[self.engine.term_range(input)]) {
+                *slot = value as f32;
+            }
+        }
+        let strengths = self.evaluation.strengths();
+        out.fuzzy_output_count = strengths.len() as u32;
+        out.output_strengths = [0.0; MAX_FUZZY_TERMS];
+        for (slot, &value) in out.output_strengths.iter_mut().zip(strengths) {
+            *slot = value as f32;
+        }
+    }
+}

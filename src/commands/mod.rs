@@ -1,0 +1,34 @@
+//! The subcommands of `dodger`, one module each.
+
+mod fuzzy;
+
+use std::process::ExitCode;
+
+use anyhow::Result;
+use controller::config::ConfigError;
+
+use crate::cli::{Cli, Command};
+
+/// Bad input from the user (a malformed file, a bad row): exit status 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct InputError(pub String);
+
+/// Runs the subcommand.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Fuzzy(command) => fuzzy::run(command),
+    }
+}
+
+/// The exit status for an error: 2 for bad input or configuration, 1 otherwise.
+pub fn exit_code(error: &anyhow::Error) -> ExitCode {
+    let bad_input = error
+        .chain()
+        .any(|cause| cause.is::<ConfigError>() || cause.is::<InputError>());
+    if bad_input {
+        ExitCode::from(2)
+    } else {
+        ExitCode::FAILURE
+    }
+}
