@@ -25,12 +25,7 @@ pub struct InvalidValue {
 
 impl InvalidValue {
     /// An invalid value at `prefix` + `key`.
-    pub fn new(
-        prefix: &str,
-        key: &str,
-        value: impl Display,
-        allowed: impl Into<String>,
-    ) -> Self {
+    pub fn new(prefix: &str, key: &str, value: impl Display, allowed: impl Into<String>) -> Self {
         Self {
             key: format!("{prefix}{key}"),
             value: value.to_string(),

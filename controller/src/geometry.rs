@@ -81,7 +81,11 @@ pub fn wrap_angle(angle_rad: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
     let wrapped = angle_rad - TAU * ((angle_rad + PI) / TAU).floor();
     // `floor` maps exactly pi to -pi; the interval is open at -pi.
-    if wrapped <= -PI { wrapped + TAU } else { wrapped }
+    if wrapped <= -PI {
+        wrapped + TAU
+    } else {
+        wrapped
+    }
 }
 
 #[cfg(test)]

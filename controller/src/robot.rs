@@ -32,7 +32,12 @@ impl RobotParams {
     pub fn validate(&self, prefix: &str) -> Result<(), InvalidValue> {
         check_positive(prefix, "radius_m", self.radius_m, 5.0)?;
         check_positive(prefix, "wheel_base_m", self.wheel_base_m, 5.0)?;
-        check_positive(prefix, "max_wheel_speed_m_s", self.max_wheel_speed_m_s, 10.0)?;
+        check_positive(
+            prefix,
+            "max_wheel_speed_m_s",
+            self.max_wheel_speed_m_s,
+            10.0,
+        )?;
         check_positive(prefix, "max_accel_m_s2", self.max_accel_m_s2, 50.0)
     }
 }

@@ -26,9 +26,9 @@ pub struct SupervisorConfig {
     pub brake_decel_m_s2: f64,
     /// Speed a moving obstacle may have towards the robot, worst case, m/s.
     pub v_obs_max_m_s: f64,
-    /// Tracks younger than this many scans have not yet shown whether they
-    /// move; they count as moving. 0 trusts the classification at once.
-    pub unproven_scans: u32,
+    /// Whether tracks not yet classified (not yet seen whole for a motion
+    /// window) count as moving; `false` trusts the classification at once.
+    pub unclassified_as_moving: bool,
     /// Clearance kept even when stopped, m.
     pub standoff_m: f64,
 }
@@ -40,7 +40,7 @@ impl Default for SupervisorConfig {
             reaction_time_s: 0.1,
             brake_decel_m_s2: 0.0,
             v_obs_max_m_s: 1.5,
-            unproven_scans: 10,
+            unclassified_as_moving: true,
             standoff_m: 0.0,
         }
     }
@@ -52,7 +52,6 @@ impl SupervisorConfig {
         check_positive(prefix, "reaction_time_s", self.reaction_time_s, 5.0)?;
         check_range(prefix, "brake_decel_m_s2", self.brake_decel_m_s2, 0.0, 50.0)?;
         check_range(prefix, "v_obs_max_m_s", self.v_obs_max_m_s, 0.0, 20.0)?;
-        check_range(prefix, "unproven_scans", self.unproven_scans, 0, 1000)?;
         check_range(prefix, "standoff_m", self.standoff_m, 0.0, 5.0)
     }
 }
@@ -99,7 +98,7 @@ impl Supervisor {
                     - self.robot_radius_m
                     - track.radius_m
                     - self.config.standoff_m;
-                let unproven = track.age_scans < self.config.unproven_scans;
+                let unproven = self.config.unclassified_as_moving && !track.is_classified();
                 let v_obs = if track.is_moving() || unproven {
                     self.config.v_obs_max_m_s
                 } else {

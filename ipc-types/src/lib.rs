@@ -161,6 +161,9 @@ pub const TRACK_MOVING: u32 = 1;
 pub const TRACK_SEEN: u32 = 1 << 1;
 /// Flag bit of [`Track::flags`]: the track is the major obstacle.
 pub const TRACK_MAJOR: u32 = 1 << 2;
+/// Flag bit of [`Track::flags`]: the track has been seen whole for a full
+/// motion window, so whether it moves is known; until then it may be either.
+pub const TRACK_CLASSIFIED: u32 = 1 << 3;
 
 /// One tracked obstacle, in the odometry frame.
 #[repr(C)]
@@ -169,7 +172,7 @@ pub const TRACK_MAJOR: u32 = 1 << 2;
 pub struct Track {
     /// Track id, never reused within a run.
     pub id: u32,
-    /// [`TRACK_MOVING`], [`TRACK_SEEN`], [`TRACK_MAJOR`].
+    /// [`TRACK_MOVING`], [`TRACK_SEEN`], [`TRACK_MAJOR`], [`TRACK_CLASSIFIED`].
     pub flags: u32,
     /// Scans since the track started.
     pub age_scans: u32,
@@ -195,6 +198,11 @@ impl Track {
     /// Whether the track is classified as moving.
     pub fn is_moving(&self) -> bool {
         self.flags & TRACK_MOVING != 0
+    }
+
+    /// Whether the track has been watched long enough to know if it moves.
+    pub fn is_classified(&self) -> bool {
+        self.flags & TRACK_CLASSIFIED != 0
     }
 }
 

@@ -1,11 +1,11 @@
 //! Every message type travels through a real iceoryx2 publisher and
 //! subscriber (shared memory, in one process) and arrives byte for byte.
 
-use ipc_types::{
-    ActuatorState, Header, LaserScan, Message, Odometry, StageTiming, TrackedObstacles,
-    VelocityCommand, WheelSpeeds, Zeroable, MAX_BEAMS, MAX_FUZZY_INPUTS, MAX_FUZZY_TERMS, MAX_TRACKS,
-};
 use iceoryx2::prelude::*;
+use ipc_types::{
+    ActuatorState, Header, LaserScan, MAX_BEAMS, MAX_FUZZY_INPUTS, MAX_FUZZY_TERMS, MAX_TRACKS,
+    Message, Odometry, StageTiming, TrackedObstacles, VelocityCommand, WheelSpeeds, Zeroable,
+};
 
 /// Fills every byte of a message with a pattern that depends on `salt`, then
 /// sets a recognisable header.

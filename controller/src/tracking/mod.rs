@@ -1,1 +1,265 @@
-//! Obstacle tracking (SPEC.md section 1); being written.
+//! Obstacle tracking (SPEC.md section 1, steps 1 to 9): from a lidar scan and
+//! the robot's odometry to tracks, the major obstacle with the fuzzy
+//! controller's inputs, and the free space for the steering.
+//!
+//! [`Tracker::step`] runs once per scan:
+//!
+//! 1. **Points**: valid returns become points in the sensor frame, from a
+//!    direction table rebuilt only when the scan geometry changes.
+//! 2. **Segmentation**: neighbouring points within the adaptive breakpoint form
+//!    clusters, across the seam of a full turn; small clusters are noise, wide
+//!    ones structure (kept in the free space, never tracked).
+//! 3. **Centre and radius** of each remaining cluster (paper Eq. 2), and
+//! 4. **ego-motion**: centres move into the odometry frame with the robot pose.
+//! 5. **Association**: nearest track-cluster pairs first within the gate;
+//!    leftover clusters start tracks, nearest to the robot first; a track missed
+//!    `max_misses` scans in a row is dropped. Ids are never reused, not even
+//!    across [`Tracker::reset`].
+//! 6. **Moving or stationary**: displacement over the motion window and speed,
+//!    with hysteresis. A track must also have been seen whole (no end of its
+//!    cluster hidden behind something nearer or beyond the field of view) over
+//!    the whole window before it can become moving: the centre of a partly
+//!    hidden object, such as a piece of wall in the shadow of a passing
+//!    obstacle, slides with the shadow.
+//! 7. **Velocity and prediction**: finite difference (paper Eq. 3) or a
+//!    constant-velocity Kalman filter ([`Estimator`]); `p^(n+1) = p^n + v * dt`
+//!    (Eq. 4) with `dt` the time since the previous scan (0 for a first scan,
+//!    whose tracks are all new and standing still).
+//! 8. **Major obstacle** among the moving tracks in range ([`Selector`]: Eq. 5
+//!    or closest point of approach), and
+//! 9. **controller inputs**: distance ([`DistanceMetric`]) and closing speed.
+//!
+//! The free space holds the measured ranges, with every moving obstacle moved
+//! from where it was seen to where it is predicted at the next scan.
+//!
+//! The configuration is [`TrackingConfig`], the `[tracking]` section. All
+//! buffers are sized in [`Tracker::new`] for [`MAX_BEAMS`](ipc_types::MAX_BEAMS)
+//! beams and [`MAX_TRACKS`] tracks; `step` does not allocate. A scan that cannot be used
+//! (bad geometry, a non-finite robot state, time not moving forward) gives
+//! [`PerceptionStatus::Fault`] with no tracks and leaves the tracker as it was;
+//! a gap longer than `max_scan_gap_s` restarts the tracks.
+//!
+//! ```
+//! use controller::geometry::RobotState;
+//! use controller::robot::RobotParams;
+//! use controller::tracking::{Tracker, TrackingConfig};
+//! use ipc_types::{LaserScan, PerceptionStatus, TrackedObstacles, Zeroable};
+//!
+//! let mut tracker = Tracker::new(TrackingConfig::default(), RobotParams::default());
+//! let mut scan = LaserScan::zeroed();
+//! scan.header.origin_scan_time_ns = 1_000_000_000;
+//! scan.angle_min_rad = -0.1;
+//! scan.angle_increment_rad = 0.01;
+//! scan.range_min_m = 0.05;
+//! scan.range_max_m = 10.0;
+//! scan.set_ranges(&[2.0; 21]); // a small object 2 m ahead
+//! let mut out = TrackedObstacles::zeroed();
+//! tracker.step(&scan, &RobotState::default(), &mut out);
+//! assert_eq!(out.perception_status(), PerceptionStatus::Ok);
+//! assert_eq!(out.track_count, 1);
+//! assert!((out.tracks[0].x_m - 2.0).abs() < 0.01);
+//! assert_eq!(out.major.present, 0); // a new track is not moving yet
+//! ```
+
+mod association;
+mod beams;
+mod config;
+mod estimator;
+mod free_space;
+mod motion;
+mod segmentation;
+mod selection;
+mod track;
+
+pub use config::{DistanceMetric, Estimator, MAX_MOTION_WINDOW, Selector, TrackingConfig};
+
+use ipc_types::{
+    FreeSpace, LaserScan, MAX_TRACKS, PerceptionStatus, TRACK_MAJOR, TrackedObstacles,
+};
+
+use crate::geometry::RobotState;
+use crate::robot::RobotParams;
+use association::Association;
+use beams::{Beams, Frame};
+use segmentation::Segmentation;
+use selection::RobotNow;
+use track::TrackState;
+
+/// The obstacle tracker: one [`step`](Tracker::step) per scan.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    config: TrackingConfig,
+    robot: RobotParams,
+    beams: Beams,
+    segmentation: Segmentation,
+    association: Association,
+    tracks: Vec<TrackState>,
+    next_id: u32,
+    last_scan_time_ns: Option<u64>,
+}
+
+impl Tracker {
+    /// A tracker with no tracks and every buffer allocated. `config` and
+    /// `robot` are expected to have passed their `validate`.
+    pub fn new(config: TrackingConfig, robot: RobotParams) -> Self {
+        debug_assert!(config.validate("tracking.").is_ok(), "{config:?}");
+        let segmentation = Segmentation::new(config.min_points);
+        let association = Association::new(segmentation.max_clusters());
+        Self {
+            config,
+            robot,
+            beams: Beams::new(),
+            segmentation,
+            association,
+            tracks: Vec::with_capacity(MAX_TRACKS),
+            next_id: 0,
+            last_scan_time_ns: None,
+        }
+    }
+
+    /// The configuration the tracker runs with.
+    pub fn config(&self) -> &TrackingConfig {
+        &self.config
+    }
+
+    /// Forgets every track and the previous scan's time; the next scan is a
+    /// first scan. Ids keep counting, so none is ever reused.
+    pub fn reset(&mut self) {
+        self.tracks.clear();
+        self.last_scan_time_ns = None;
+    }
+
+    /// Processes one scan; `robot` is the robot state (odometry frame) at the
+    /// scan's timestamp. Fills every field of `out` but `header.seq` and
+    /// `header.publish_time_ns`, which are the publisher's.
+    pub fn step(&mut self, scan: &LaserScan, robot: &RobotState, out: &mut TrackedObstacles) {
+        out.header.origin_scan_seq = scan.header.origin_scan_seq;
+        out.header.origin_scan_time_ns = scan.header.origin_scan_time_ns;
+        if !beams::scan_geometry_is_usable(scan) || !robot.is_finite() {
+            write_fault(out);
+            return;
+        }
+        let now_ns = scan.header.origin_scan_time_ns;
+        let dt_s = match self.last_scan_time_ns {
+            None => 0.0,
+            Some(last_ns) if now_ns <= last_ns => {
+                write_fault(out);
+                return;
+            }
+            Some(last_ns) => {
+                let dt_s = (now_ns - last_ns) as f64 * 1e-9;
+                if dt_s > self.config.max_scan_gap_s {
+                    // Positions and velocities from before the gap mean nothing now.
+                    self.tracks.clear();
+                    0.0
+                } else {
+                    dt_s
+                }
+            }
+        };
+        self.last_scan_time_ns = Some(now_ns);
+
+        let invalid_beams = self.beams.load(scan);
+        let sensor_in_odom = Frame::sensor_in_odom(scan, robot);
+        self.segmentation
+            .run(&self.beams, &self.config, &sensor_in_odom);
+        let truncated_tracks = self.update_tracks(dt_s, robot);
+
+        let robot_now = RobotNow::new(robot, self.robot.radius_m);
+        let major = selection::select_major(&self.tracks, &robot_now, dt_s, &self.config);
+        out.major = selection::controller_inputs(
+            major.map(|i| &self.tracks[i]),
+            &robot_now,
+            dt_s,
+            &self.config,
+        );
+
+        out.status = PerceptionStatus::Ok as u32;
+        out.track_count = self.tracks.len() as u32;
+        out.truncated_tracks = truncated_tracks;
+        out.invalid_beams = invalid_beams;
+        out.robot_x_m = robot.pose.x_m;
+        out.robot_y_m = robot.pose.y_m;
+        out.robot_yaw_rad = robot.pose.yaw_rad;
+        out.dt_s = dt_s;
+        for (index, (message, track)) in out.tracks.iter_mut().zip(&self.tracks).enumerate() {
+            *message = track.message(dt_s);
+            if major == Some(index) {
+                message.flags |= TRACK_MAJOR;
+            }
+        }
+        self.write_free_space(scan, &sensor_in_odom, dt_s, &mut out.free_space);
+    }
+
+    /// Steps 5 to 7 on the clusters of this scan; returns how many clusters
+    /// found no room for a track.
+    fn update_tracks(&mut self, dt_s: f64, robot: &RobotState) -> u32 {
+        let config = &self.config;
+        let clusters = self.segmentation.clusters();
+        for track in &mut self.tracks {
+            track.predict(dt_s, config);
+        }
+        self.association.run(&self.tracks, clusters, config.gate_m);
+        for (index, track) in self.tracks.iter_mut().enumerate() {
+            match self.association.cluster_of(index) {
+                Some(c) => track.observe(c, &clusters[c], config),
+                None => track.miss(),
+            }
+        }
+        self.tracks.retain(|t| t.missed_scans < config.max_misses);
+
+        let mut truncated = 0;
+        let unmatched = self
+            .association
+            .unmatched_nearest_first(clusters, robot.pose.position());
+        for &c in unmatched {
+            if self.tracks.len() < MAX_TRACKS {
+                self.tracks
+                    .push(TrackState::start(self.next_id, c, &clusters[c], config));
+                self.next_id = self.next_id.wrapping_add(1);
+            } else {
+                truncated += 1;
+            }
+        }
+        for track in &mut self.tracks {
+            track.classify(config);
+        }
+        truncated
+    }
+
+    fn write_free_space(
+        &self,
+        scan: &LaserScan,
+        sensor_in_odom: &Frame,
+        dt_s: f64,
+        free: &mut FreeSpace,
+    ) {
+        free_space::measured(free, scan, &self.beams);
+        let moving = || self.tracks.iter().filter(|t| t.moving);
+        // Clear every moving obstacle before drawing any, so one's old place
+        // cannot erase another's predicted one.
+        for cluster in moving().filter_map(|t| t.cluster) {
+            let cluster = &self.segmentation.clusters()[cluster];
+            free_space::clear(free, cluster.first_beam, cluster.beam_count);
+        }
+        for track in moving() {
+            let center = sensor_in_odom.parent_to_local(track.predicted(dt_s));
+            free_space::draw_disc(free, &self.beams, center, track.radius_m);
+        }
+    }
+}
+
+/// The output for a scan that could not be used: no tracks, nothing near, no
+/// free space, every number finite.
+fn write_fault(out: &mut TrackedObstacles) {
+    out.status = PerceptionStatus::Fault as u32;
+    out.track_count = 0;
+    out.truncated_tracks = 0;
+    out.invalid_beams = 0;
+    out.robot_x_m = 0.0;
+    out.robot_y_m = 0.0;
+    out.robot_yaw_rad = 0.0;
+    out.dt_s = 0.0;
+    out.major = selection::nothing_near();
+    free_space::empty(&mut out.free_space);
+}

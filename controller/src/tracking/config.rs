@@ -1,0 +1,211 @@
+//! The `[tracking]` configuration section: SPEC.md section 1 defaults and their checks.
+
+use serde::Deserialize;
+
+use crate::config::{InvalidValue, check_positive, check_range};
+use ipc_types::MAX_BEAMS;
+
+/// Longest motion window, scans: the length of a track's fixed history ring minus one.
+pub const MAX_MOTION_WINDOW: u32 = 63;
+
+/// How a track's velocity is estimated (SPEC.md section 1.7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Estimator {
+    /// The paper's finite difference of the last two centres (Eq. 3).
+    #[default]
+    Fd,
+    /// A constant-velocity Kalman filter over position and velocity.
+    Kf,
+}
+
+/// How the major obstacle is chosen among the moving tracks (SPEC.md section 1.8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Selector {
+    /// The paper's Eq. 5: the smallest predicted distance at the next scan.
+    #[default]
+    Paper,
+    /// The smallest distance at the closest point of approach within `cpa_horizon_s`.
+    Cpa,
+}
+
+/// What "distance" between the robot and an obstacle means (SPEC.md section 1.9).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DistanceMetric {
+    /// Surface to surface, less the safety margin.
+    #[default]
+    Clearance,
+    /// Centre to centre, as the paper has it.
+    Center,
+}
+
+/// Section `[tracking]` of the controller configuration.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackingConfig {
+    /// Smallest breakpoint between consecutive points of one cluster, m.
+    pub break_abs_m: f64,
+    /// Breakpoint as a multiple of the beam spacing at the point's range.
+    pub break_rel: f64,
+    /// Fewest points of a cluster; smaller ones are noise.
+    pub min_points: u32,
+    /// Widest cluster that can be an obstacle; wider ones are structure, m.
+    pub max_obstacle_extent_m: f64,
+    /// Smallest radius given to an obstacle, m.
+    pub min_obstacle_radius_m: f64,
+    /// Farthest a cluster may be from a track's predicted centre to match it, m.
+    pub gate_m: f64,
+    /// Scans in a row a track may go unmatched; at this count it is dropped.
+    pub max_misses: u32,
+    /// Scans over which the displacement of a track is measured.
+    pub motion_window: u32,
+    /// Displacement over the motion window above which a track may be moving, m.
+    pub motion_threshold_m: f64,
+    /// Speed estimate above which a track may be moving, m/s.
+    pub min_speed_m_s: f64,
+    /// A moving track stays moving until both its displacement and its speed
+    /// fall below this fraction of their thresholds.
+    pub motion_hysteresis: f64,
+    /// The velocity estimator.
+    pub estimator: Estimator,
+    /// Kalman filter: standard deviation of the obstacles' acceleration, m/s^2.
+    pub kf_accel_std_m_s2: f64,
+    /// Kalman filter: standard deviation of a measured cluster centre, m.
+    pub kf_measurement_std_m: f64,
+    /// The major-obstacle selector.
+    pub selector: Selector,
+    /// Longest look-ahead of the `cpa` selector, s.
+    pub cpa_horizon_s: f64,
+    /// The distance the selectors and the controller inputs use.
+    pub distance_metric: DistanceMetric,
+    /// Scanning range `R`: moving tracks farther than this are ignored, m.
+    pub scanning_range_m: f64,
+    /// Clearance kept on top of the robot's and the obstacle's radii, m.
+    pub safety_margin_m: f64,
+    /// Longest time between two scans that is not a discontinuity, s.
+    pub max_scan_gap_s: f64,
+}
+
+impl Default for TrackingConfig {
+    /// The defaults of SPEC.md section 1.
+    fn default() -> Self {
+        Self {
+            break_abs_m: 0.10,
+            break_rel: 3.0,
+            min_points: 3,
+            max_obstacle_extent_m: 1.0,
+            min_obstacle_radius_m: 0.05,
+            gate_m: 0.5,
+            max_misses: 3,
+            motion_window: 10,
+            motion_threshold_m: 0.08,
+            min_speed_m_s: 0.15,
+            motion_hysteresis: 0.5,
+            estimator: Estimator::Fd,
+            kf_accel_std_m_s2: 1.0,
+            kf_measurement_std_m: 0.03,
+            selector: Selector::Paper,
+            cpa_horizon_s: 2.0,
+            distance_metric: DistanceMetric::Clearance,
+            scanning_range_m: 1.0,
+            safety_margin_m: 0.10,
+            max_scan_gap_s: 1.0,
+        }
+    }
+}
+
+impl TrackingConfig {
+    /// Checks every field; `prefix` is the keys' dotted path (e.g. `tracking.`).
+    pub fn validate(&self, prefix: &str) -> Result<(), InvalidValue> {
+        check_positive(prefix, "break_abs_m", self.break_abs_m, 10.0)?;
+        check_range(prefix, "break_rel", self.break_rel, 0.0, 100.0)?;
+        check_range(prefix, "min_points", self.min_points, 1, MAX_BEAMS as u32)?;
+        check_positive(
+            prefix,
+            "max_obstacle_extent_m",
+            self.max_obstacle_extent_m,
+            100.0,
+        )?;
+        check_range(
+            prefix,
+            "min_obstacle_radius_m",
+            self.min_obstacle_radius_m,
+            0.0,
+            10.0,
+        )?;
+        check_positive(prefix, "gate_m", self.gate_m, 10.0)?;
+        check_range(prefix, "max_misses", self.max_misses, 1, 1000)?;
+        check_range(
+            prefix,
+            "motion_window",
+            self.motion_window,
+            1,
+            MAX_MOTION_WINDOW,
+        )?;
+        check_range(
+            prefix,
+            "motion_threshold_m",
+            self.motion_threshold_m,
+            0.0,
+            10.0,
+        )?;
+        check_range(prefix, "min_speed_m_s", self.min_speed_m_s, 0.0, 20.0)?;
+        check_range(
+            prefix,
+            "motion_hysteresis",
+            self.motion_hysteresis,
+            0.0,
+            1.0,
+        )?;
+        check_positive(prefix, "kf_accel_std_m_s2", self.kf_accel_std_m_s2, 100.0)?;
+        check_positive(
+            prefix,
+            "kf_measurement_std_m",
+            self.kf_measurement_std_m,
+            10.0,
+        )?;
+        check_range(prefix, "cpa_horizon_s", self.cpa_horizon_s, 0.0, 60.0)?;
+        check_positive(prefix, "scanning_range_m", self.scanning_range_m, 100.0)?;
+        check_range(prefix, "safety_margin_m", self.safety_margin_m, 0.0, 10.0)?;
+        check_positive(prefix, "max_scan_gap_s", self.max_scan_gap_s, 60.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::parse_toml;
+
+    #[test]
+    fn the_defaults_are_valid() {
+        assert_eq!(TrackingConfig::default().validate("tracking."), Ok(()));
+    }
+
+    #[test]
+    fn toml_names_the_variants_in_lower_case() {
+        let text = "estimator = \"kf\"\nselector = \"cpa\"\ndistance_metric = \"center\"\n";
+        let config: TrackingConfig = parse_toml(text, "x.toml").unwrap();
+        assert_eq!(config.estimator, Estimator::Kf);
+        assert_eq!(config.selector, Selector::Cpa);
+        assert_eq!(config.distance_metric, DistanceMetric::Center);
+        assert_eq!(config.gate_m, 0.5);
+    }
+
+    #[test]
+    fn an_unknown_key_is_rejected() {
+        let err = parse_toml::<TrackingConfig>("gate = 1.0\n", "x.toml").unwrap_err();
+        assert!(err.to_string().contains("key `gate`"), "{err}");
+    }
+
+    #[test]
+    fn a_too_long_motion_window_names_its_key() {
+        let config = TrackingConfig {
+            motion_window: MAX_MOTION_WINDOW + 1,
+            ..TrackingConfig::default()
+        };
+        let err = config.validate("tracking.").unwrap_err();
+        assert_eq!(err.key, "tracking.motion_window");
+    }
+}

@@ -1,0 +1,376 @@
+//! Segmentation (SPEC.md sections 1.2 to 1.4): runs of neighbouring points
+//! become clusters; small ones are noise, wide ones structure, the rest
+//! obstacle candidates with a centre (paper Eq. 2) and a radius.
+
+use ipc_types::MAX_BEAMS;
+use nalgebra::{Point2, Vector2};
+
+use super::TrackingConfig;
+use super::beams::{Beams, Frame, wrapping_span};
+
+/// An obstacle candidate: a cluster that is neither noise nor structure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Cluster {
+    /// Index of its first beam; its beams run on from there, across the seam of a full turn.
+    pub(super) first_beam: usize,
+    /// Number of its beams, all valid.
+    pub(super) beam_count: usize,
+    /// Mean of its points, in the odometry frame, m.
+    pub(super) center: Point2<f64>,
+    /// Largest distance from the centre to a point, at least the configured minimum, m.
+    pub(super) radius_m: f64,
+    /// Whether an end of the cluster may be hidden: the beam beyond it hit
+    /// something nearer, or the field of view ends there. The centre of such a
+    /// cluster moves with the shadow, not with the object.
+    pub(super) occluded: bool,
+}
+
+/// The obstacle candidates of the current scan, and the per-beam buffer that
+/// finds them; sized once for [`MAX_BEAMS`] beams.
+#[derive(Debug, Clone)]
+pub(super) struct Segmentation {
+    /// Whether beam i continues the cluster of the beam before it (for beam
+    /// 0 in a full turn: the last beam).
+    linked: Vec<bool>,
+    clusters: Vec<Cluster>,
+}
+
+impl Segmentation {
+    /// Buffers for a scan of [`MAX_BEAMS`] beams cut into clusters of at
+    /// least `min_points` points.
+    pub(super) fn new(min_points: u32) -> Self {
+        Self {
+            linked: vec![false; MAX_BEAMS],
+            clusters: Vec::with_capacity(max_clusters(min_points)),
+        }
+    }
+
+    /// Most clusters a scan can hold.
+    pub(super) fn max_clusters(&self) -> usize {
+        self.clusters.capacity()
+    }
+
+    /// The obstacle candidates found by the last [`run`](Self::run).
+    pub(super) fn clusters(&self) -> &[Cluster] {
+        &self.clusters
+    }
+
+    /// Cuts the loaded scan into clusters and keeps the obstacle candidates,
+    /// their centres mapped into the odometry frame by `sensor_in_odom`.
+    pub(super) fn run(&mut self, beams: &Beams, config: &TrackingConfig, sensor_in_odom: &Frame) {
+        self.clusters.clear();
+        let n = beams.len();
+        if n == 0 {
+            return;
+        }
+        self.link(beams, config);
+        let linked = &self.linked[..n];
+        let mut keep = |first_beam, beam_count| {
+            keep_if_candidate(
+                first_beam,
+                beam_count,
+                beams,
+                config,
+                sensor_in_odom,
+                &mut self.clusters,
+            );
+        };
+        // Walking from a break (beams start..n, then 0..start) keeps a cluster
+        // that spans the seam whole; with no break at all, every beam is one
+        // cluster.
+        let start = linked.iter().position(|&l| !l).unwrap_or(0);
+        let mut taken_after_seam = 0;
+        let mut i = start;
+        while i < n {
+            if !beams.valid[i] {
+                i += 1;
+                continue;
+            }
+            let mut beam_count = 1 + linked_run(&linked[i + 1..]);
+            if i + beam_count == n {
+                // Beam 0 is linked only in a full turn.
+                taken_after_seam = linked_run(&linked[..start]);
+                beam_count += taken_after_seam;
+            }
+            keep(i, beam_count);
+            i += beam_count;
+        }
+        let mut i = taken_after_seam;
+        while i < start {
+            if !beams.valid[i] {
+                i += 1;
+                continue;
+            }
+            let beam_count = 1 + linked_run(&linked[i + 1..start]);
+            keep(i, beam_count);
+            i += beam_count;
+        }
+    }
+
+    /// Fills `linked` in one pass with no branches on the data, so that the
+    /// per-beam work of segmentation stays cheap.
+    fn link(&mut self, beams: &Beams, config: &TrackingConfig) {
+        let n = beams.len();
+        let breakpoint = Breakpoint {
+            abs_m: config.break_abs_m,
+            per_range: config.break_rel * beams.increment_abs_rad(),
+        };
+        let linked = &mut self.linked[..n];
+        linked[0] = beams.wraps() && breakpoint.joins(beams, n - 1, 0);
+        for (i, link) in linked.iter_mut().enumerate().skip(1) {
+            *link = breakpoint.joins(beams, i - 1, i);
+        }
+    }
+}
+
+/// Number of leading `true`s: how many beams continue a cluster.
+fn linked_run(linked: &[bool]) -> usize {
+    linked.iter().position(|&l| !l).unwrap_or(linked.len())
+}
+
+/// The adaptive breakpoint `max(break_abs, break_rel * r * angle_increment)`.
+struct Breakpoint {
+    abs_m: f64,
+    /// `break_rel * angle_increment`, m per m of range.
+    per_range: f64,
+}
+
+impl Breakpoint {
+    /// Whether beams `a` and `b` are both valid and their points within the
+    /// breakpoint. The nearer range sets it, so that the test does not depend
+    /// on the direction of the sweep.
+    #[inline(always)]
+    fn joins(&self, beams: &Beams, a: usize, b: usize) -> bool {
+        let (ra, rb) = (beams.range_m[a], beams.range_m[b]);
+        let adaptive_m = self.per_range * if ra < rb { ra } else { rb };
+        let breakpoint_m = if adaptive_m > self.abs_m {
+            adaptive_m
+        } else {
+            self.abs_m
+        };
+        let gap_sq = (beams.point[b] - beams.point[a]).norm_squared();
+        beams.valid[a] & beams.valid[b] & (gap_sq <= breakpoint_m * breakpoint_m)
+    }
+}
+
+/// Keeps the cluster of `beam_count` beams from `first_beam` (wrapping) if
+/// it is an obstacle candidate: neither noise nor structure.
+fn keep_if_candidate(
+    first_beam: usize,
+    beam_count: usize,
+    beams: &Beams,
+    config: &TrackingConfig,
+    frame: &Frame,
+    clusters: &mut Vec<Cluster>,
+) {
+    if beam_count < config.min_points as usize {
+        return;
+    }
+    let n = beams.len();
+    let last_beam = (first_beam + beam_count - 1) % n;
+    // The chord measures a straight or convex cluster (and rules out most
+    // walls before any work per point); the radius catches a concave one
+    // whose ends meet (a room around the robot).
+    let chord = (beams.point[last_beam] - beams.point[first_beam]).norm();
+    if chord > config.max_obstacle_extent_m {
+        return;
+    }
+    let span = wrapping_span(first_beam, beam_count, n);
+    let sum: Vector2<f64> = span
+        .clone()
+        .into_iter()
+        .flatten()
+        .map(|i| beams.point[i].coords)
+        .sum();
+    let center = Point2::from(sum / beam_count as f64);
+    let radius_sq = span
+        .into_iter()
+        .flatten()
+        .map(|i| (beams.point[i] - center).norm_squared())
+        .fold(0.0, f64::max);
+    let radius = radius_sq.sqrt();
+    if radius > config.max_obstacle_extent_m {
+        return;
+    }
+    // Across the seam of a full turn every beam has neighbours; a partial
+    // scan has none beyond its first and last beams.
+    let before = (first_beam > 0 || beams.wraps()).then(|| (first_beam + n - 1) % n);
+    let after = (last_beam + 1 < n || beams.wraps()).then(|| (last_beam + 1) % n);
+    let occluded = beam_count < n
+        && (hidden_beyond(beams, first_beam, before) || hidden_beyond(beams, last_beam, after));
+    debug_assert!(
+        clusters.len() < clusters.capacity(),
+        "sized in Segmentation::new"
+    );
+    clusters.push(Cluster {
+        first_beam,
+        beam_count,
+        center: frame.local_to_parent(center),
+        radius_m: radius.max(config.min_obstacle_radius_m),
+        occluded,
+    });
+}
+
+/// Most clusters a scan can hold with `min_points` points each.
+fn max_clusters(min_points: u32) -> usize {
+    MAX_BEAMS.div_ceil(min_points.max(1) as usize)
+}
+
+/// Whether the object seen by the end beam `end` may continue unseen past
+/// it: the beam beyond is a nearer return, or there is none (the field of
+/// view ends).
+fn hidden_beyond(beams: &Beams, end: usize, beyond: Option<usize>) -> bool {
+    beyond.is_none_or(|b| beams.valid[b] && beams.range_m[b] < beams.range_m[end])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::RobotState;
+    use ipc_types::{LaserScan, Zeroable};
+    use std::f64::consts::{PI, TAU};
+
+    fn clusters_of(angle_min: f64, increment: f64, ranges: &[f32]) -> Vec<Cluster> {
+        let mut scan = LaserScan::zeroed();
+        scan.angle_min_rad = angle_min as f32;
+        scan.angle_increment_rad = increment as f32;
+        scan.range_min_m = 0.05;
+        scan.range_max_m = 20.0;
+        scan.set_ranges(ranges);
+        let mut beams = Beams::new();
+        beams.load(&scan);
+        let frame = Frame::sensor_in_odom(&scan, &RobotState::default());
+        let mut segmentation = Segmentation::new(1);
+        segmentation.run(&beams, &TrackingConfig::default(), &frame);
+        segmentation.clusters().to_vec()
+    }
+
+    /// 360 beams at 1 degree, all without return except `hits` (beam, range).
+    fn full_turn(hits: &[(usize, f32)]) -> Vec<f32> {
+        let mut ranges = vec![f32::INFINITY; 360];
+        for &(i, r) in hits {
+            ranges[i] = r;
+        }
+        ranges
+    }
+
+    #[test]
+    fn neighbouring_points_at_one_range_form_one_cluster() {
+        let ranges = full_turn(&[(10, 2.0), (11, 2.0), (12, 2.0), (13, 2.0)]);
+        let clusters = clusters_of(0.0, TAU / 360.0, &ranges);
+        assert_eq!(clusters.len(), 1);
+        assert_eq!((clusters[0].first_beam, clusters[0].beam_count), (10, 4));
+        // Mean of four points on an arc of radius 2 around 11.5 degrees.
+        let bearing = clusters[0].center.y.atan2(clusters[0].center.x);
+        assert!((bearing - 11.5f64.to_radians()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_jump_in_range_beyond_the_breakpoint_splits_a_cluster() {
+        let ranges = full_turn(&[
+            (10, 2.0),
+            (11, 2.0),
+            (12, 2.0),
+            (13, 2.5),
+            (14, 2.5),
+            (15, 2.5),
+        ]);
+        let clusters = clusters_of(0.0, TAU / 360.0, &ranges);
+        assert_eq!(clusters.len(), 2);
+    }
+
+    #[test]
+    fn the_breakpoint_grows_with_range() {
+        // A 0.15 m step in range breaks a cluster at 1 m (breakpoint 0.10 m)
+        // but not at 4 m (breakpoint 3 * 4 m * 1 degree = 0.21 m).
+        let near = full_turn(&[(10, 1.0), (11, 1.15), (12, 1.3)]);
+        assert_eq!(clusters_of(0.0, TAU / 360.0, &near).len(), 0);
+        let far = full_turn(&[(10, 4.0), (11, 4.15), (12, 4.3)]);
+        assert_eq!(clusters_of(0.0, TAU / 360.0, &far).len(), 1);
+    }
+
+    #[test]
+    fn an_invalid_beam_breaks_a_cluster() {
+        let mut ranges = full_turn(&[
+            (10, 2.0),
+            (11, 2.0),
+            (12, 2.0),
+            (14, 2.0),
+            (15, 2.0),
+            (16, 2.0),
+        ]);
+        ranges[13] = f32::NAN;
+        assert_eq!(clusters_of(0.0, TAU / 360.0, &ranges).len(), 2);
+    }
+
+    #[test]
+    fn fewer_than_min_points_is_noise() {
+        let ranges = full_turn(&[(10, 2.0), (11, 2.0)]);
+        assert!(clusters_of(0.0, TAU / 360.0, &ranges).is_empty());
+    }
+
+    #[test]
+    fn a_cluster_wider_than_the_extent_limit_is_structure() {
+        // 40 degrees at 2 m: a chord of 1.4 m.
+        let hits: Vec<(usize, f32)> = (100..140).map(|i| (i, 2.0)).collect();
+        assert!(clusters_of(0.0, TAU / 360.0, &full_turn(&hits)).is_empty());
+    }
+
+    #[test]
+    fn a_cluster_across_the_seam_of_a_full_turn_is_one_cluster() {
+        let ranges = full_turn(&[(358, 2.0), (359, 2.0), (0, 2.0), (1, 2.0)]);
+        let clusters = clusters_of(-PI, TAU / 360.0, &ranges);
+        assert_eq!(clusters.len(), 1);
+        assert_eq!((clusters[0].first_beam, clusters[0].beam_count), (358, 4));
+        // Beams 358 to 1 point at 178 to 181 degrees.
+        let bearing = clusters[0].center.y.atan2(clusters[0].center.x);
+        assert!((bearing - 179.5f64.to_radians()).abs() < 1e-6, "{bearing}");
+    }
+
+    #[test]
+    fn a_partial_scan_does_not_join_its_ends() {
+        // 350 degrees: the ends are 10 degrees apart and do not meet.
+        let mut ranges = vec![f32::INFINITY; 350];
+        for i in [0, 1, 348, 349] {
+            ranges[i] = 2.0;
+        }
+        assert!(clusters_of(0.0, TAU / 360.0, &ranges).is_empty());
+    }
+
+    #[test]
+    fn a_room_around_the_robot_is_structure() {
+        assert!(clusters_of(0.0, TAU / 360.0, &[3.0; 360]).is_empty());
+    }
+
+    #[test]
+    fn a_cluster_beside_a_nearer_one_is_occluded_and_beside_a_farther_one_is_not() {
+        let mut hits: Vec<(usize, f32)> = (10..15).map(|i| (i, 1.0)).collect();
+        hits.extend((15..20).map(|i| (i, 2.0)));
+        hits.extend((20..25).map(|i| (i, 3.0)));
+        let clusters = clusters_of(0.0, TAU / 360.0, &full_turn(&hits));
+        let occluded: Vec<bool> = clusters.iter().map(|c| c.occluded).collect();
+        assert_eq!(occluded, vec![false, true, true]);
+    }
+
+    #[test]
+    fn a_cluster_at_the_edge_of_a_partial_scan_is_occluded() {
+        let mut ranges = vec![f32::INFINITY; 100];
+        ranges[..4].fill(2.0);
+        ranges[50..54].fill(2.0);
+        let occluded: Vec<bool> = clusters_of(0.0, TAU / 360.0, &ranges)
+            .iter()
+            .map(|c| c.occluded)
+            .collect();
+        assert_eq!(occluded, vec![true, false]);
+    }
+
+    #[test]
+    fn a_small_cluster_gets_the_minimum_radius() {
+        let ranges = full_turn(&[(10, 8.0), (11, 8.0), (12, 8.0)]);
+        let clusters = clusters_of(0.0, 0.001, &ranges);
+        assert_eq!(
+            clusters[0].radius_m,
+            TrackingConfig::default().min_obstacle_radius_m
+        );
+    }
+}

@@ -1,0 +1,135 @@
+//! One tracked obstacle: its estimator, its motion history and its bookkeeping
+//! through a scan (predict, then observe or miss, then classify).
+
+use ipc_types::{TRACK_CLASSIFIED, TRACK_MOVING, TRACK_SEEN, Track};
+use nalgebra::{Point2, Vector2};
+
+use super::TrackingConfig;
+use super::estimator::Kinematics;
+use super::motion::{MotionHistory, is_moving};
+use super::segmentation::Cluster;
+
+/// The tracker's state of one obstacle.
+#[derive(Debug, Clone)]
+pub(super) struct TrackState {
+    /// Track id, never reused within a run.
+    pub(super) id: u32,
+    /// Scans since the track started.
+    pub(super) age_scans: u32,
+    /// Scans in a row the track went unmatched.
+    pub(super) missed_scans: u32,
+    /// Whether the track is classified as moving.
+    pub(super) moving: bool,
+    /// Radius of the last cluster matched, m.
+    pub(super) radius_m: f64,
+    /// Index of the cluster matched in this scan.
+    pub(super) cluster: Option<usize>,
+    /// Scans in a row the track was matched to a cluster with no hidden end.
+    whole_view_scans: u32,
+    /// Whether the track has once been seen whole for a full window, so its
+    /// moving/stationary classification means something.
+    classified: bool,
+    kinematics: Kinematics,
+    history: MotionHistory,
+}
+
+impl TrackState {
+    /// A tentative track on `cluster` (index `index`), standing still.
+    pub(super) fn start(id: u32, index: usize, cluster: &Cluster, config: &TrackingConfig) -> Self {
+        Self {
+            id,
+            age_scans: 0,
+            missed_scans: 0,
+            moving: false,
+            radius_m: cluster.radius_m,
+            cluster: Some(index),
+            whole_view_scans: u32::from(!cluster.occluded),
+            classified: false,
+            kinematics: Kinematics::start(cluster.center, config),
+            history: MotionHistory::new(),
+        }
+    }
+
+    /// Begins a scan `dt_s` after the previous one: the estimate moves to now.
+    pub(super) fn predict(&mut self, dt_s: f64, config: &TrackingConfig) {
+        self.age_scans = self.age_scans.saturating_add(1);
+        self.cluster = None;
+        self.kinematics.predict(dt_s, config);
+    }
+
+    /// The track was matched to `cluster` (index `index`).
+    pub(super) fn observe(&mut self, index: usize, cluster: &Cluster, config: &TrackingConfig) {
+        self.cluster = Some(index);
+        self.missed_scans = 0;
+        self.whole_view_scans = if cluster.occluded {
+            0
+        } else {
+            self.whole_view_scans.saturating_add(1)
+        };
+        self.radius_m = cluster.radius_m;
+        self.kinematics.update(cluster.center, config);
+    }
+
+    /// The track went unmatched; it coasts on its prediction.
+    pub(super) fn miss(&mut self) {
+        self.missed_scans = self.missed_scans.saturating_add(1);
+        self.whole_view_scans = 0;
+    }
+
+    /// Ends a scan: records the position and classifies the track.
+    pub(super) fn classify(&mut self, config: &TrackingConfig) {
+        self.history.push(self.position());
+        let window = config.motion_window as usize;
+        let displacement_m = self.history.displacement_m(window);
+        let speed_m_s = self.velocity().norm();
+        // Every position of the window, one more than its scans, seen whole.
+        let seen_whole = self.whole_view_scans as usize > window;
+        self.classified |= seen_whole;
+        self.moving = is_moving(self.moving, displacement_m, speed_m_s, seen_whole, config);
+    }
+
+    /// Estimated centre now, m.
+    pub(super) fn position(&self) -> Point2<f64> {
+        self.kinematics.position()
+    }
+
+    /// Estimated velocity, m/s.
+    pub(super) fn velocity(&self) -> Vector2<f64> {
+        self.kinematics.velocity()
+    }
+
+    /// Predicted centre at the next scan, `dt_s` ahead (paper Eq. 4), m.
+    pub(super) fn predicted(&self, dt_s: f64) -> Point2<f64> {
+        self.position() + self.velocity() * dt_s
+    }
+
+    /// The track as the message carries it, without the major flag.
+    pub(super) fn message(&self, dt_s: f64) -> Track {
+        let position = self.position();
+        let velocity = self.velocity();
+        let predicted = self.predicted(dt_s);
+        let mut flags = 0;
+        if self.moving {
+            flags |= TRACK_MOVING;
+        }
+        if self.cluster.is_some() {
+            flags |= TRACK_SEEN;
+        }
+        if self.classified {
+            flags |= TRACK_CLASSIFIED;
+        }
+        Track {
+            id: self.id,
+            flags,
+            age_scans: self.age_scans,
+            missed_scans: self.missed_scans,
+            x_m: position.x,
+            y_m: position.y,
+            vx_m_s: velocity.x,
+            vy_m_s: velocity.y,
+            radius_m: self.radius_m,
+            predicted_x_m: predicted.x,
+            predicted_y_m: predicted.y,
+        }
+    }
+}
