@@ -1,4 +1,7 @@
 //! Synthetic scans for the tracker's tests: a lidar on a driving robot,
+
+// Each test binary (and the benchmarks) uses a different part of this module.
+#![allow(dead_code)]
 //! ray casting a world of walls and discs moving at constant velocity.
 
 use controller::geometry::{Pose2, RobotState};
@@ -211,4 +214,41 @@ impl World {
             each(k, &out);
         }
     }
+}
+
+/// A 16 m square room with a robot driving slowly through its middle and
+/// `movers` discs walking about (0.3 to 1.0 m/s, radius 0.15 to 0.3 m),
+/// seen by a full-turn lidar of `beams` beams: the scene of the benchmarks
+/// and the allocation test.
+pub fn crowd(beams: usize, movers: usize) -> World {
+    let mut world = World::new();
+    world.lidar = Lidar::full_turn(beams);
+    world.drive = Drive::straight(0.3);
+    world.drive.start = Pose2::new(-3.0, 0.0, 0.0);
+    world.walls = vec![
+        wall(-8.0, -8.0, 8.0, -8.0),
+        wall(8.0, -8.0, 8.0, 8.0),
+        wall(8.0, 8.0, -8.0, 8.0),
+        wall(-8.0, 8.0, -8.0, -8.0),
+    ];
+    // Discs on rings around the room's centre, each walking across it; a
+    // golden-angle spiral keeps them apart without randomness.
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    world.discs = (0..movers)
+        .map(|i| {
+            let k = i as f64;
+            let angle = k * golden;
+            let ring = 1.5 + 5.0 * ((k + 0.5) / movers.max(1) as f64).sqrt();
+            let speed = 0.3 + 0.7 * ((k * 0.618_034) % 1.0);
+            let heading = angle + std::f64::consts::FRAC_PI_2 + 0.3 * (k % 3.0 - 1.0);
+            Disc::moving(
+                ring * angle.cos(),
+                ring * angle.sin(),
+                speed * heading.cos(),
+                speed * heading.sin(),
+                0.15 + 0.15 * ((k * 0.381_966) % 1.0),
+            )
+        })
+        .collect();
+    world
 }

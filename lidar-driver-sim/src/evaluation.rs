@@ -1,0 +1,141 @@
+//! Episode evaluation (SPEC.md section 4): collisions and whose fault they
+//! were, clearance, time stopped, path length, goal reached.
+
+use nalgebra::Point2;
+use serde::Serialize;
+
+use crate::raycast::Shape;
+
+/// Below this speed the robot counts as standing still, m/s (SPEC.md 4): a
+/// collision then is not its fault, and the time counts as stopped.
+pub const STILL_SPEED_M_S: f64 = 0.02;
+
+/// What happened in one episode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeOutcome {
+    /// Whether the robot came within the goal tolerance of its last waypoint.
+    pub goal_reached: bool,
+    /// Time at which the goal was first reached, s.
+    pub time_to_goal_s: Option<f64>,
+    /// Contacts with any obstacle, moving or static or a wall, each counted
+    /// once when it begins.
+    pub collisions: u32,
+    /// The contacts that began while the robot moved faster than [`STILL_SPEED_M_S`].
+    pub robot_fault_collisions: u32,
+    /// Smallest distance from the robot's surface to any obstacle's surface or
+    /// a wall, m; 0 after a contact, infinite (JSON `null`) in an empty world.
+    pub min_clearance_m: f64,
+    /// The same for moving obstacles only, m.
+    pub min_moving_clearance_m: f64,
+    /// Time spent slower than [`STILL_SPEED_M_S`] before the goal was reached, s.
+    pub stopped_time_s: f64,
+    /// Length of the path the robot drove (true pose), m.
+    pub path_length_m: f64,
+    /// Lidar scans taken.
+    pub scans: u64,
+    /// Time simulated, s.
+    pub sim_time_s: f64,
+}
+
+/// Watches an episode step by step and keeps its [`EpisodeOutcome`].
+#[derive(Debug, Clone)]
+pub struct Evaluator {
+    robot_radius_m: f64,
+    goal: Point2<f64>,
+    goal_tolerance_m: f64,
+    last_position: Point2<f64>,
+    /// Whether the robot touched each body (static shapes, then moving ones) at
+    /// the last step.
+    in_contact: Vec<bool>,
+    outcome: EpisodeOutcome,
+}
+
+impl Evaluator {
+    /// An evaluator for a robot of `robot_radius_m` starting at `start` and
+    /// heading for `goal` (reached within `goal_tolerance_m`, m). Call
+    /// [`Evaluator::observe`] once for the start state and after every step.
+    pub fn new(
+        robot_radius_m: f64,
+        start: Point2<f64>,
+        goal: Point2<f64>,
+        goal_tolerance_m: f64,
+    ) -> Self {
+        Self {
+            robot_radius_m,
+            goal,
+            goal_tolerance_m,
+            last_position: start,
+            in_contact: Vec::new(),
+            outcome: EpisodeOutcome {
+                goal_reached: false,
+                time_to_goal_s: None,
+                collisions: 0,
+                robot_fault_collisions: 0,
+                min_clearance_m: f64::INFINITY,
+                min_moving_clearance_m: f64::INFINITY,
+                stopped_time_s: 0.0,
+                path_length_m: 0.0,
+                scans: 0,
+                sim_time_s: 0.0,
+            },
+        }
+    }
+
+    /// Records the state at `time_s`, after a step of `dt_s` (0 for the start
+    /// state): the robot centre at `position` moving at `speed_m_s`, the
+    /// static bodies and the moving obstacles where they are now. Pass the
+    /// bodies in the same order every time: contacts are tracked per body.
+    pub fn observe(
+        &mut self,
+        time_s: f64,
+        dt_s: f64,
+        position: Point2<f64>,
+        speed_m_s: f64,
+        statics: &[Shape],
+        moving: &[Shape],
+    ) {
+        let bodies = statics.len() + moving.len();
+        if self.in_contact.len() < bodies {
+            self.in_contact.resize(bodies, false);
+        }
+        let moving_robot = speed_m_s.abs() > STILL_SPEED_M_S;
+        let outcome = &mut self.outcome;
+        for (index, shape) in statics.iter().chain(moving).enumerate() {
+            let clearance = shape.distance_to(position) - self.robot_radius_m;
+            let touching = clearance < 0.0;
+            if touching && !self.in_contact[index] {
+                outcome.collisions += 1;
+                if moving_robot {
+                    outcome.robot_fault_collisions += 1;
+                }
+            }
+            self.in_contact[index] = touching;
+            let clearance = clearance.max(0.0);
+            outcome.min_clearance_m = outcome.min_clearance_m.min(clearance);
+            if index >= statics.len() {
+                outcome.min_moving_clearance_m = outcome.min_moving_clearance_m.min(clearance);
+            }
+        }
+
+        if !outcome.goal_reached && !moving_robot {
+            outcome.stopped_time_s += dt_s;
+        }
+        outcome.path_length_m += (position - self.last_position).norm();
+        self.last_position = position;
+        if !outcome.goal_reached && (position - self.goal).norm() <= self.goal_tolerance_m {
+            outcome.goal_reached = true;
+            outcome.time_to_goal_s = Some(time_s);
+        }
+        outcome.sim_time_s = time_s;
+    }
+
+    /// Counts one lidar scan.
+    pub fn record_scan(&mut self) {
+        self.outcome.scans += 1;
+    }
+
+    /// The outcome so far.
+    pub fn outcome(&self) -> &EpisodeOutcome {
+        &self.outcome
+    }
+}
