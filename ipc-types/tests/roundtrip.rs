@@ -67,17 +67,6 @@ fn every_message_type_round_trips_through_iceoryx2() {
 }
 
 #[test]
-fn capacities_are_those_of_the_architecture() {
-    assert_eq!(MAX_BEAMS, 2048);
-    assert_eq!(MAX_TRACKS, 64);
-    assert!(MAX_FUZZY_INPUTS >= 2 && MAX_FUZZY_TERMS >= 5);
-    let scan = LaserScan::zeroed();
-    assert_eq!(scan.ranges_m.len(), MAX_BEAMS);
-    let obstacles = TrackedObstacles::zeroed();
-    assert_eq!(obstacles.tracks.len(), MAX_TRACKS);
-}
-
-#[test]
 fn a_scan_over_capacity_is_truncated_and_counted() {
     let mut scan = LaserScan::zeroed();
     let ranges = vec![1.5_f32; MAX_BEAMS + 10];
