@@ -3,8 +3,8 @@
 
 use iceoryx2::prelude::*;
 use ipc_types::{
-    ActuatorState, Header, LaserScan, MAX_BEAMS, MAX_FUZZY_INPUTS, MAX_FUZZY_TERMS, MAX_TRACKS,
-    Message, Odometry, StageTiming, TrackedObstacles, VelocityCommand, WheelSpeeds, Zeroable,
+    ActuatorState, Header, LaserScan, MAX_BEAMS, Message, Odometry, StageTiming, TrackedObstacles,
+    VelocityCommand, WheelSpeeds, Zeroable,
 };
 
 /// Fills every byte of a message with a pattern that depends on `salt`, then
