@@ -5,10 +5,14 @@
 //! - [`fuzzy`]: a general Sugeno engine whose default rule base is the
 //!   paper's (section 2);
 //! - [`supervisor`]: the stopping-distance speed cap (section 2b);
+//! - [`crossing`]: a look-ahead that keeps the robot out of walkers' lanes
+//!   (beyond SPEC.md);
 //! - [`steering`] and [`path`]: local target and Eq. 1 (section 3);
 //! - [`velocity`]: the fuzzy velocity controller stage built from those;
 //! - [`pipeline`]: both stages in one call, and [`pipeline::ControllerConfig`],
-//!   the configuration every stage is built from.
+//!   the configuration every stage is built from;
+//! - [`baseline`]: constant speed and speed zones, for comparison;
+//! - [`odometry`]: dead reckoning from wheel speeds.
 //!
 //! Messages in and out are the fixed-size structs of `ipc-types`, so the
 //! services write them straight into shared memory. Every stage allocates in
@@ -42,9 +46,12 @@
 //! assert!((command.v_wmr_m_s - 0.7).abs() < 1e-12);
 //! ```
 
+pub mod baseline;
 pub mod config;
+pub mod crossing;
 pub mod fuzzy;
 pub mod geometry;
+pub mod odometry;
 pub mod path;
 pub mod pipeline;
 pub mod robot;

@@ -11,9 +11,10 @@ use std::path::Path;
 
 use ipc_types::{LaserScan, TrackedObstacles, VelocityCommand};
 use nalgebra::Point2;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, InvalidValue};
+use crate::crossing::CrossingConfig;
 use crate::geometry::RobotState;
 use crate::robot::RobotParams;
 use crate::steering::SteeringConfig;
@@ -24,7 +25,7 @@ use crate::velocity::{FuzzyConfig, VelocityConfig, VelocityController};
 /// The controller's parameters (SPEC.md): the `[controller]` table of a
 /// scenario or of `dodger.toml`. Every key is optional; the defaults are
 /// SPEC.md's.
-#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerConfig {
     /// Obstacle tracking (SPEC.md section 1).
@@ -35,6 +36,8 @@ pub struct ControllerConfig {
     pub steering: SteeringConfig,
     /// The safety supervisor (section 2b).
     pub supervisor: SupervisorConfig,
+    /// The crossing check (beyond SPEC.md; see [`crate::crossing`]).
+    pub crossing: CrossingConfig,
 }
 
 impl ControllerConfig {
@@ -43,7 +46,8 @@ impl ControllerConfig {
         self.tracking.validate(&format!("{prefix}tracking."))?;
         self.fuzzy.validate(&format!("{prefix}fuzzy."))?;
         self.steering.validate(&format!("{prefix}steering."))?;
-        self.supervisor.validate(&format!("{prefix}supervisor."))
+        self.supervisor.validate(&format!("{prefix}supervisor."))?;
+        self.crossing.validate(&format!("{prefix}crossing."))
     }
 
     /// The velocity stage's configuration: loads the rule base, with a
@@ -59,8 +63,35 @@ impl ControllerConfig {
             speed_scale: self.fuzzy.speed_scale,
             steering: self.steering.clone(),
             supervisor: self.supervisor.clone(),
+            crossing: self.crossing.clone(),
             robot,
         })
+    }
+}
+
+/// Anything that turns a scan and the robot's state into a wheel command:
+/// the fuzzy [`Pipeline`] and the baselines of [`crate::baseline`], so the
+/// simulation can run any of them.
+pub trait ScanController {
+    /// One scan; fills `obstacles` (what was perceived) and `command`.
+    fn step(
+        &mut self,
+        scan: &LaserScan,
+        robot: &RobotState,
+        obstacles: &mut TrackedObstacles,
+        command: &mut VelocityCommand,
+    );
+}
+
+impl ScanController for Pipeline {
+    fn step(
+        &mut self,
+        scan: &LaserScan,
+        robot: &RobotState,
+        obstacles: &mut TrackedObstacles,
+        command: &mut VelocityCommand,
+    ) {
+        Pipeline::step(self, scan, robot, obstacles, command);
     }
 }
 

@@ -10,14 +10,14 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use ipc_types::FreeSpace;
 use nalgebra::{Point2, Vector2};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::config::{InvalidValue, check_positive, check_range};
 use crate::geometry::{Pose2, wrap_angle};
 use crate::robot::RobotParams;
 
 /// Section `[steering]` of the controller configuration.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SteeringConfig {
     /// A waypoint is reached within this distance, m.

@@ -7,15 +7,25 @@
 //! `v_obs` the speed the obstacle could have towards the robot. The fuzzy
 //! speed then passes through `min(v_fuzzy, v_cap)`.
 
-use ipc_types::Track;
+use ipc_types::{Track, TrackedObstacles};
 use nalgebra::Point2;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::config::{InvalidValue, check_positive, check_range};
 use crate::robot::RobotParams;
 
+/// The speed a supervisor assumes for a moving obstacle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ObstacleSpeed {
+    /// `v_obs_max_m_s` for every moving track (SPEC.md section 2b).
+    WorstCase,
+    /// The track's estimated speed plus `speed_margin_m_s`, at most `v_obs_max_m_s`.
+    Estimated,
+}
+
 /// Section `[supervisor]` of the controller configuration.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SupervisorConfig {
     /// Whether the cap applies; `false` runs the paper as published.
@@ -26,11 +36,21 @@ pub struct SupervisorConfig {
     pub brake_decel_m_s2: f64,
     /// Speed a moving obstacle may have towards the robot, worst case, m/s.
     pub v_obs_max_m_s: f64,
+    /// How fast a classified moving obstacle may come at the robot: the
+    /// worst case `v_obs_max_m_s` (SPEC.md), or its estimated speed plus
+    /// `speed_margin_m_s` (never more than the worst case). Either way a
+    /// track may turn: the bound is on its speed in any direction.
+    pub obstacle_speed: ObstacleSpeed,
+    /// Margin over the estimated speed for `obstacle_speed = "estimated"`, m/s.
+    pub speed_margin_m_s: f64,
     /// Whether tracks not yet classified (not yet seen whole for a motion
     /// window) count as moving; `false` trusts the classification at once.
     pub unclassified_as_moving: bool,
     /// Clearance kept even when stopped, m.
     pub standoff_m: f64,
+    /// When more than this share of a scan's beams read closer than the
+    /// sensor can measure, something covers the sensor and the robot holds.
+    pub max_near_fraction: f64,
 }
 
 impl Default for SupervisorConfig {
@@ -40,8 +60,11 @@ impl Default for SupervisorConfig {
             reaction_time_s: 0.1,
             brake_decel_m_s2: 0.0,
             v_obs_max_m_s: 1.5,
+            obstacle_speed: ObstacleSpeed::WorstCase,
+            speed_margin_m_s: 0.5,
             unclassified_as_moving: true,
             standoff_m: 0.0,
+            max_near_fraction: 0.25,
         }
     }
 }
@@ -52,7 +75,15 @@ impl SupervisorConfig {
         check_positive(prefix, "reaction_time_s", self.reaction_time_s, 5.0)?;
         check_range(prefix, "brake_decel_m_s2", self.brake_decel_m_s2, 0.0, 50.0)?;
         check_range(prefix, "v_obs_max_m_s", self.v_obs_max_m_s, 0.0, 20.0)?;
-        check_range(prefix, "standoff_m", self.standoff_m, 0.0, 5.0)
+        check_range(prefix, "speed_margin_m_s", self.speed_margin_m_s, 0.0, 20.0)?;
+        check_range(prefix, "standoff_m", self.standoff_m, 0.0, 5.0)?;
+        check_range(
+            prefix,
+            "max_near_fraction",
+            self.max_near_fraction,
+            0.0,
+            1.0,
+        )
     }
 }
 
@@ -84,6 +115,14 @@ impl Supervisor {
         &self.config
     }
 
+    /// Whether so many beams read too near that the sensor must be covered
+    /// (see [`SupervisorConfig::max_near_fraction`]). This holds even with
+    /// the cap switched off: it is perception failing, not a speed choice.
+    pub fn sensor_blocked(&self, perception: &TrackedObstacles) -> bool {
+        let beams = perception.free_space.beam_count.max(1);
+        f64::from(perception.near_beams) > self.config.max_near_fraction * f64::from(beams)
+    }
+
     /// The speed cap, m/s: infinite when the supervisor is off or nothing is
     /// tracked, 0 when an obstacle is already too close.
     pub fn speed_cap(&self, robot_position: Point2<f64>, tracks: &[Track]) -> f64 {
@@ -99,14 +138,27 @@ impl Supervisor {
                     - track.radius_m
                     - self.config.standoff_m;
                 let unproven = self.config.unclassified_as_moving && !track.is_classified();
-                let v_obs = if track.is_moving() || unproven {
+                let v_obs = if unproven {
                     self.config.v_obs_max_m_s
+                } else if track.is_moving() {
+                    self.moving_speed(track)
                 } else {
                     0.0
                 };
                 self.cap_for(clearance, v_obs)
             })
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The speed a classified moving track may come at the robot with, m/s.
+    fn moving_speed(&self, track: &Track) -> f64 {
+        match self.config.obstacle_speed {
+            ObstacleSpeed::WorstCase => self.config.v_obs_max_m_s,
+            ObstacleSpeed::Estimated => {
+                let estimated = track.vx_m_s.hypot(track.vy_m_s);
+                (estimated + self.config.speed_margin_m_s).min(self.config.v_obs_max_m_s)
+            }
+        }
     }
 
     /// The largest `v >= 0` with `clearance > v*t + v^2/(2a) + v_obs*(t + v/a)`.

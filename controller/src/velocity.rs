@@ -13,10 +13,11 @@ use ipc_types::{
     CommandStatus, MAX_FUZZY_INPUTS, MAX_FUZZY_TERMS, PerceptionStatus, TargetKind,
     TrackedObstacles, VelocityCommand,
 };
-use nalgebra::Point2;
-use serde::Deserialize;
+use nalgebra::{Point2, Vector2};
+use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, InvalidValue, check_positive};
+use crate::crossing::{CrossingCheck, CrossingConfig};
 use crate::fuzzy::{Aggregation, AndOperator, Evaluation, FuzzyEngine};
 use crate::geometry::{Pose2, RobotState};
 use crate::path::PathFollower;
@@ -25,7 +26,7 @@ use crate::steering::{LocalTarget, Steering, SteeringConfig};
 use crate::supervisor::{Supervisor, SupervisorConfig};
 
 /// Section `[fuzzy]` of the controller configuration.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FuzzyConfig {
     /// A rule-base file (relative to the configuration file); none takes the
@@ -115,6 +116,8 @@ pub struct VelocityConfig {
     pub steering: SteeringConfig,
     /// Supervisor parameters.
     pub supervisor: SupervisorConfig,
+    /// Crossing-check parameters.
+    pub crossing: CrossingConfig,
     /// The robot.
     pub robot: RobotParams,
 }
@@ -127,6 +130,7 @@ pub struct VelocityController {
     speed_scale: f64,
     steering: Steering,
     supervisor: Supervisor,
+    crossing: CrossingCheck,
     path: PathFollower,
     robot: RobotParams,
 }
@@ -140,6 +144,7 @@ impl VelocityController {
             path: PathFollower::new(waypoints, config.steering.waypoint_tolerance_m),
             steering: Steering::new(config.steering, config.robot),
             supervisor: Supervisor::new(config.supervisor, &config.robot),
+            crossing: CrossingCheck::new(config.crossing, &config.robot),
             engine: config.engine,
             evaluation,
             speed_scale: config.speed_scale,
@@ -189,9 +194,15 @@ impl VelocityController {
             perception.robot_y_m,
             perception.robot_yaw_rad,
         );
-        let status = status.or_else(|| {
-            (!robot.is_finite() || !scan_pose.is_finite()).then_some(CommandStatus::Fault)
-        });
+        let status = status
+            .or_else(|| {
+                (!robot.is_finite() || !scan_pose.is_finite()).then_some(CommandStatus::Fault)
+            })
+            .or_else(|| {
+                self.supervisor
+                    .sensor_blocked(perception)
+                    .then_some(CommandStatus::SensorBlocked)
+            });
         if let Some(status) = status {
             self.hold(out, status);
             return;
@@ -212,14 +223,9 @@ impl VelocityController {
         let v_cap = self
             .supervisor
             .speed_cap(robot.pose.position(), perception.tracks());
-        let v_wmr = v_fuzzy
-            .min(v_cap)
-            .min(self.robot.max_wheel_speed_m_s)
-            .max(0.0);
         out.fuzzy_output = fuzzy_output;
         out.v_fuzzy_m_s = v_fuzzy;
         out.v_cap_m_s = v_cap;
-        out.capped = u32::from(v_cap < v_fuzzy);
 
         let (target, kind) =
             match self
@@ -235,6 +241,18 @@ impl VelocityController {
                     return;
                 }
             };
+        let v_allowed = v_fuzzy
+            .min(v_cap)
+            .min(self.robot.max_wheel_speed_m_s)
+            .max(0.0);
+        let heading = Vector2::new(robot.pose.yaw_rad.cos(), robot.pose.yaw_rad.sin());
+        let direction = (target - robot.pose.position())
+            .try_normalize(1e-9)
+            .unwrap_or(heading);
+        let v_wmr = self
+            .crossing
+            .speed(robot, direction, v_allowed, perception.tracks());
+        out.capped = u32::from(v_wmr < v_fuzzy);
         let wheels = self.steering.wheels(&robot.pose, target, v_wmr);
         out.status = CommandStatus::Drive as u32;
         out.target_kind = kind as u32;

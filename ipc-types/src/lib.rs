@@ -298,6 +298,11 @@ pub struct TrackedObstacles {
     pub truncated_tracks: u32,
     /// Beams of the scan that were not valid returns.
     pub invalid_beams: u32,
+    /// Of those, beams with a finite reading below the range minimum:
+    /// something too close to measure (or a driver's zero for "no reading").
+    pub near_beams: u32,
+    /// Padding to keep the layout explicit; always 0.
+    pub reserved: u32,
     /// Robot pose at scan time in the odometry frame: x, m.
     pub robot_x_m: f64,
     /// Robot pose at scan time: y, m.
@@ -342,6 +347,9 @@ pub enum CommandStatus {
     Blocked = 4,
     /// An input was unusable (NaN, out of range); holding.
     Fault = 5,
+    /// Too many beams read closer than the sensor can measure: something
+    /// covers it; holding.
+    SensorBlocked = 6,
 }
 
 impl CommandStatus {
@@ -353,6 +361,7 @@ impl CommandStatus {
             2 => Self::StalePerception,
             3 => Self::StaleOdometry,
             4 => Self::Blocked,
+            6 => Self::SensorBlocked,
             _ => Self::Fault,
         }
     }

@@ -3,6 +3,7 @@
 
 use std::f64::consts::PI;
 
+use controller::pipeline::ControllerConfig;
 use controller::robot::RobotParams;
 use nalgebra::{Point2, Vector2};
 use rand::{RngExt, SeedableRng};
@@ -96,7 +97,7 @@ pub fn random_scenario(obstacles: usize, seed: u64) -> Scenario {
         circles: Vec::new(),
         boxes: Vec::new(),
         obstacles: walkers,
-        controller: None,
+        controller: ControllerConfig::default(),
     }
 }
 

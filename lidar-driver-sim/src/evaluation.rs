@@ -35,6 +35,21 @@ pub struct EpisodeOutcome {
     pub scans: u64,
     /// Time simulated, s.
     pub sim_time_s: f64,
+    /// Every contact, in order.
+    pub collision_log: Vec<CollisionEvent>,
+}
+
+/// One contact of the robot with an obstacle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CollisionEvent {
+    /// When it began, s.
+    pub time_s: f64,
+    /// The robot's forward speed then, m/s.
+    pub robot_speed_m_s: f64,
+    /// Whether the robot moved faster than [`STILL_SPEED_M_S`] (its fault).
+    pub robot_fault: bool,
+    /// Whether the body was a moving obstacle (else a wall or static shape).
+    pub moving_obstacle: bool,
 }
 
 /// Watches an episode step by step and keeps its [`EpisodeOutcome`].
@@ -47,6 +62,7 @@ pub struct Evaluator {
     /// Whether the robot touched each body (static shapes, then moving ones) at
     /// the last step.
     in_contact: Vec<bool>,
+    moving_clearance_m: f64,
     outcome: EpisodeOutcome,
 }
 
@@ -66,6 +82,7 @@ impl Evaluator {
             goal_tolerance_m,
             last_position: start,
             in_contact: Vec::new(),
+            moving_clearance_m: f64::INFINITY,
             outcome: EpisodeOutcome {
                 goal_reached: false,
                 time_to_goal_s: None,
@@ -77,6 +94,7 @@ impl Evaluator {
                 path_length_m: 0.0,
                 scans: 0,
                 sim_time_s: 0.0,
+                collision_log: Vec::new(),
             },
         }
     }
@@ -99,6 +117,7 @@ impl Evaluator {
             self.in_contact.resize(bodies, false);
         }
         let moving_robot = speed_m_s.abs() > STILL_SPEED_M_S;
+        let mut moving_clearance = f64::INFINITY;
         let outcome = &mut self.outcome;
         for (index, shape) in statics.iter().chain(moving).enumerate() {
             let clearance = shape.distance_to(position) - self.robot_radius_m;
@@ -108,14 +127,22 @@ impl Evaluator {
                 if moving_robot {
                     outcome.robot_fault_collisions += 1;
                 }
+                outcome.collision_log.push(CollisionEvent {
+                    time_s,
+                    robot_speed_m_s: speed_m_s,
+                    robot_fault: moving_robot,
+                    moving_obstacle: index >= statics.len(),
+                });
             }
             self.in_contact[index] = touching;
             let clearance = clearance.max(0.0);
             outcome.min_clearance_m = outcome.min_clearance_m.min(clearance);
             if index >= statics.len() {
                 outcome.min_moving_clearance_m = outcome.min_moving_clearance_m.min(clearance);
+                moving_clearance = moving_clearance.min(clearance);
             }
         }
+        self.moving_clearance_m = moving_clearance;
 
         if !outcome.goal_reached && !moving_robot {
             outcome.stopped_time_s += dt_s;
@@ -127,6 +154,11 @@ impl Evaluator {
             outcome.time_to_goal_s = Some(time_s);
         }
         outcome.sim_time_s = time_s;
+    }
+
+    /// Clearance to the nearest moving obstacle at the last observation, m.
+    pub fn moving_clearance_m(&self) -> f64 {
+        self.moving_clearance_m
     }
 
     /// Counts one lidar scan.

@@ -57,6 +57,8 @@
 //! ```
 
 pub mod arena;
+pub mod batch;
+pub mod episode;
 pub mod evaluation;
 pub mod lidar;
 pub mod obstacle;
@@ -66,6 +68,7 @@ pub mod scenario;
 pub mod world;
 
 pub use arena::random_scenario;
+pub use episode::{Episode, EpisodeResult, Policy, Timeline, TimelineRow};
 pub use evaluation::{EpisodeOutcome, Evaluator};
 pub use lidar::Lidar;
 pub use obstacle::{MovingObstacle, PathMode};

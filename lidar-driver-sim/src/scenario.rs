@@ -15,6 +15,7 @@ use controller::config::{
     ConfigError, InvalidValue, check_positive, check_range, load_toml, parse_toml,
 };
 use controller::geometry::Pose2;
+use controller::pipeline::ControllerConfig;
 use controller::robot::RobotParams;
 use ipc_types::MAX_BEAMS;
 use nalgebra::Point2;
@@ -57,9 +58,10 @@ pub struct Scenario {
     /// Moving round obstacles.
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
-    /// Overrides of the controller's parameters, checked by the controller.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub controller: Option<toml::Table>,
+    /// The controller's parameters for this scenario (every key optional,
+    /// SPEC.md's defaults otherwise).
+    #[serde(default)]
+    pub controller: ControllerConfig,
 }
 
 /// The `[robot]` table: body, drive limits, start, path, imperfections.
@@ -202,6 +204,7 @@ impl Scenario {
         check_range("", "goal_tolerance_m", self.goal_tolerance_m, 0.01, 10.0)?;
         self.robot.validate("robot.")?;
         self.lidar.validate("lidar.")?;
+        self.controller.validate("controller.")?;
         let scan_period_s = 1.0 / self.lidar.rate_hz;
         // At least a microsecond, so that sim time in whole ns stays accurate.
         if !(self.physics_dt_s >= 1.0e-6 && self.physics_dt_s <= scan_period_s) {

@@ -165,6 +165,11 @@ impl World {
         out.right_m_s = right_m_s;
     }
 
+    /// True clearance from the robot to the nearest moving obstacle now, m.
+    pub fn moving_clearance_m(&self) -> f64 {
+        self.evaluator.moving_clearance_m()
+    }
+
     /// Sim time since the start, ns.
     pub fn time_ns(&self) -> u64 {
         self.time_ns

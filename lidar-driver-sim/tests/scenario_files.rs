@@ -48,11 +48,31 @@ fn a_scenario_written_as_toml_reads_back_the_same() {
 }
 
 #[test]
-fn the_controller_table_is_kept_for_the_controller() {
-    let text = format!("{}\n[controller]\nspeed_scale = 0.1\n", common::BASE);
+fn the_controller_table_configures_the_controller() {
+    let text = format!(
+        "{}\n[controller.tracking]\nestimator = \"kf\"\n[controller.fuzzy]\nspeed_scale = 0.08\n",
+        common::BASE
+    );
     let scenario = Scenario::parse(&text, "test.toml").expect("parses");
-    let table = scenario.controller.expect("kept");
-    assert_eq!(table["speed_scale"].as_float(), Some(0.1));
+    assert_eq!(
+        scenario.controller.tracking.estimator,
+        controller::tracking::Estimator::Kf
+    );
+    assert_eq!(scenario.controller.fuzzy.speed_scale, 0.08);
+}
+
+#[test]
+fn an_unknown_controller_key_is_rejected_with_its_path() {
+    let text = format!("{}\n[controller.tracking]\ngates_m = 0.5\n", common::BASE);
+    let err = Scenario::parse(&text, "test.toml").unwrap_err().to_string();
+    assert!(err.contains("key `controller.tracking.gates_m`"), "{err}");
+}
+
+#[test]
+fn an_out_of_range_controller_value_names_its_key() {
+    let text = format!("{}\n[controller.tracking]\ngate_m = -1.0\n", common::BASE);
+    let err = Scenario::parse(&text, "test.toml").unwrap_err().to_string();
+    assert!(err.contains("controller.tracking.gate_m"), "{err}");
 }
 
 mod common;

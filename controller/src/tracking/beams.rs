@@ -46,6 +46,16 @@ pub(super) fn wrapping_span(first: usize, count: usize, n: usize) -> [Range<usiz
     }
 }
 
+/// How many beams of a scan were not valid returns, and how many of those
+/// read closer than the sensor's minimum range.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct BeamCounts {
+    /// Beams that are not valid returns.
+    pub(super) invalid: u32,
+    /// Beams with a finite reading in `[0, range_min)`.
+    pub(super) near: u32,
+}
+
 /// A rigid transform with its rotation precomputed, so mapping many points
 /// costs no trigonometry.
 #[derive(Debug, Clone, Copy)]
@@ -128,7 +138,7 @@ impl Beams {
     }
 
     /// Takes in a scan whose geometry is usable; returns the number of invalid beams.
-    pub(super) fn load(&mut self, scan: &LaserScan) -> u32 {
+    pub(super) fn load(&mut self, scan: &LaserScan) -> BeamCounts {
         let ranges = scan.ranges();
         self.count = ranges.len();
         self.angle_min_rad = f64::from(scan.angle_min_rad);
@@ -154,6 +164,7 @@ impl Beams {
         let range_min = f64::from(scan.range_min_m).max(0.0);
         let range_max = f64::from(scan.range_max_m);
         let mut valid_count = 0;
+        let mut near_count = 0;
         let n = self.count;
         let (valid, range_m, point) = (
             &mut self.valid[..n],
@@ -170,8 +181,12 @@ impl Beams {
             range_m[i] = r;
             point[i] = Point2::new(r * cos[i], r * sin[i]);
             valid_count += u32::from(valid[i]);
+            near_count += u32::from(r >= 0.0 && r < range_min);
         }
-        self.count as u32 - valid_count
+        BeamCounts {
+            invalid: self.count as u32 - valid_count,
+            near: near_count,
+        }
     }
 
     /// Number of beams in the current scan.
@@ -273,7 +288,14 @@ mod tests {
             0.1,
             &[1.0, f32::NAN, f32::INFINITY, -1.0, 0.01, 11.0, 2.0],
         );
-        assert_eq!(beams.load(&s), 5);
+        // -1.0 is not a reading at all; 0.01 is below the 0.05 m minimum.
+        assert_eq!(
+            beams.load(&s),
+            BeamCounts {
+                invalid: 5,
+                near: 1
+            }
+        );
         assert_eq!(
             &beams.valid[..7],
             &[true, false, false, false, false, false, true]

@@ -1,6 +1,6 @@
 //! The `[tracking]` configuration section: SPEC.md section 1 defaults and their checks.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::config::{InvalidValue, check_positive, check_range};
 use ipc_types::MAX_BEAMS;
@@ -9,7 +9,7 @@ use ipc_types::MAX_BEAMS;
 pub const MAX_MOTION_WINDOW: u32 = 63;
 
 /// How a track's velocity is estimated (SPEC.md section 1.7).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Estimator {
     /// The paper's finite difference of the last two centres (Eq. 3).
@@ -20,7 +20,7 @@ pub enum Estimator {
 }
 
 /// How the major obstacle is chosen among the moving tracks (SPEC.md section 1.8).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Selector {
     /// The paper's Eq. 5: the smallest predicted distance at the next scan.
@@ -31,7 +31,7 @@ pub enum Selector {
 }
 
 /// What "distance" between the robot and an obstacle means (SPEC.md section 1.9).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DistanceMetric {
     /// Surface to surface, less the safety margin.
@@ -42,7 +42,7 @@ pub enum DistanceMetric {
 }
 
 /// Section `[tracking]` of the controller configuration.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrackingConfig {
     /// Smallest breakpoint between consecutive points of one cluster, m.

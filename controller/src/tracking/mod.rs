@@ -159,7 +159,7 @@ impl Tracker {
         };
         self.last_scan_time_ns = Some(now_ns);
 
-        let invalid_beams = self.beams.load(scan);
+        let counts = self.beams.load(scan);
         let sensor_in_odom = Frame::sensor_in_odom(scan, robot);
         self.segmentation
             .run(&self.beams, &self.config, &sensor_in_odom);
@@ -177,7 +177,8 @@ impl Tracker {
         out.status = PerceptionStatus::Ok as u32;
         out.track_count = self.tracks.len() as u32;
         out.truncated_tracks = truncated_tracks;
-        out.invalid_beams = invalid_beams;
+        out.invalid_beams = counts.invalid;
+        out.near_beams = counts.near;
         out.robot_x_m = robot.pose.x_m;
         out.robot_y_m = robot.pose.y_m;
         out.robot_yaw_rad = robot.pose.yaw_rad;
@@ -256,6 +257,7 @@ fn write_fault(out: &mut TrackedObstacles) {
     out.track_count = 0;
     out.truncated_tracks = 0;
     out.invalid_beams = 0;
+    out.near_beams = 0;
     out.robot_x_m = 0.0;
     out.robot_y_m = 0.0;
     out.robot_yaw_rad = 0.0;
