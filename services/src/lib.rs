@@ -1,1 +1,3 @@
-//! services
+//! The runtime shared by dodger's service processes and the code behind their binaries.
+
+pub mod replay;
