@@ -525,6 +525,46 @@ pub struct WheelSpeeds {
     pub right_m_s: f64,
 }
 
+/// The simulated world's own account of the episode (sim driver only): the
+/// truth the robot does not see, for the launcher's summary and tests.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Zeroable, Pod)]
+#[type_name("dodger::SimStatus")]
+pub struct SimStatus {
+    /// Common header.
+    pub header: Header,
+    /// Sim time since the episode started, s.
+    pub sim_time_s: f64,
+    /// True robot pose: x, m.
+    pub x_m: f64,
+    /// True robot pose: y, m.
+    pub y_m: f64,
+    /// True robot heading, rad.
+    pub yaw_rad: f64,
+    /// True forward speed, m/s.
+    pub speed_m_s: f64,
+    /// Time the goal was reached, s; negative while not reached.
+    pub time_to_goal_s: f64,
+    /// Smallest clearance to anything so far, m.
+    pub min_clearance_m: f64,
+    /// Smallest clearance to moving obstacles so far, m.
+    pub min_moving_clearance_m: f64,
+    /// Time stopped before the goal so far, s.
+    pub stopped_time_s: f64,
+    /// Path driven so far, m.
+    pub path_length_m: f64,
+    /// Scans taken so far.
+    pub scans: u64,
+    /// Collisions so far.
+    pub collisions: u32,
+    /// Collisions while the robot moved, so far.
+    pub robot_fault_collisions: u32,
+    /// 1 once the goal is reached.
+    pub goal_reached: u32,
+    /// 1 once the episode is over (goal or time limit).
+    pub done: u32,
+}
+
 /// Which service a [`StageTiming`] message comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 #[repr(u32)]
@@ -611,4 +651,5 @@ impl_message!(
     ActuatorState,
     WheelSpeeds,
     StageTiming,
+    SimStatus,
 );

@@ -23,5 +23,8 @@ pub const SIM_WHEEL_CMD: &str = "sim/wheel_cmd";
 /// [`crate::WheelSpeeds`] the simulated world reports as measured (encoders).
 pub const SIM_WHEEL_STATE: &str = "sim/wheel_state";
 
+/// [`crate::SimStatus`], published by the simulated world.
+pub const SIM_STATUS: &str = "sim/status";
+
 /// The topics a user inspects, in pipeline order.
 pub const USER_TOPICS: [&str; 5] = [SCAN, ODOM, OBSTACLES, CMD, ACTUATOR];

@@ -3,8 +3,8 @@
 
 use iceoryx2::prelude::*;
 use ipc_types::{
-    ActuatorState, Header, LaserScan, MAX_BEAMS, Message, Odometry, StageTiming, TrackedObstacles,
-    VelocityCommand, WheelSpeeds, Zeroable,
+    ActuatorState, Header, LaserScan, MAX_BEAMS, Message, Odometry, SimStatus, StageTiming,
+    TrackedObstacles, VelocityCommand, WheelSpeeds, Zeroable,
 };
 
 /// Fills every byte of a message with a pattern that depends on `salt`, then
@@ -64,6 +64,7 @@ fn every_message_type_round_trips_through_iceoryx2() {
     round_trip::<ActuatorState>(&node, "actuator", patterned(5));
     round_trip::<WheelSpeeds>(&node, "wheels", patterned(6));
     round_trip::<StageTiming>(&node, "timing", patterned(7));
+    round_trip::<SimStatus>(&node, "sim-status", patterned(8));
 }
 
 #[test]

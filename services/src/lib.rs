@@ -1,3 +1,6 @@
-//! The runtime shared by dodger's service processes and the code behind their binaries.
+//! The dodger service set: lidar acquisition, obstacle tracking, fuzzy
+//! velocity control and wheel actuation as separate processes over iceoryx2,
+//! and the runtime they share.
 
 pub mod replay;
+pub mod runtime;

@@ -1,0 +1,440 @@
+//! The IPC glue: one iceoryx2 node per process, and typed topics built
+//! through one helper so every process creates or opens each service with
+//! the same settings.
+//!
+//! A topic is a publish-subscribe service carrying one message type plus an
+//! event service of the same name: a publish is followed by a notify, so a
+//! subscriber's stage can sleep on the event and wake at once. Publishers
+//! stamp the header's sequence number and publish time; subscribers count
+//! gaps in the sequence numbers (messages they missed).
+
+use std::marker::PhantomData;
+
+use iceoryx2::node::NodeState;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+use ipc_types::{Message, topic};
+
+use super::clock::monotonic_ns;
+
+/// Why a bus or a port could not be opened, or a message not moved.
+#[derive(Debug, thiserror::Error)]
+pub enum BusError {
+    /// The prefix or topic makes an invalid iceoryx2 name.
+    #[error("invalid name `{name}`: {reason}")]
+    Name {
+        /// The name.
+        name: String,
+        /// What iceoryx2 said.
+        reason: String,
+    },
+    /// The node could not be created.
+    #[error("cannot create the iceoryx2 node `{name}`: {reason}")]
+    Node {
+        /// The node's name.
+        name: String,
+        /// What iceoryx2 said.
+        reason: String,
+    },
+    /// A service could not be opened or created (settings that differ from
+    /// the running set's, too many ports, permissions).
+    #[error("cannot open topic `{topic}`: {reason}")]
+    Service {
+        /// The full service name.
+        topic: String,
+        /// What iceoryx2 said.
+        reason: String,
+    },
+    /// A port could not be created.
+    #[error("cannot create a {port} on `{topic}`: {reason}")]
+    Port {
+        /// Publisher, subscriber, notifier or listener.
+        port: &'static str,
+        /// The full service name.
+        topic: String,
+        /// What iceoryx2 said.
+        reason: String,
+    },
+    /// Sending or receiving failed.
+    #[error("{action} on `{topic}` failed: {reason}")]
+    Transfer {
+        /// Loan, send, notify, receive.
+        action: &'static str,
+        /// The full service name.
+        topic: String,
+        /// What iceoryx2 said.
+        reason: String,
+    },
+}
+
+/// Delivery settings of a topic, the same in every process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Qos {
+    /// Messages a subscriber's queue holds (the oldest is dropped when full).
+    pub buffer: usize,
+    /// Messages a late subscriber receives on connecting.
+    pub history: usize,
+}
+
+/// The settings of each of our topics.
+pub fn qos(topic_name: &str) -> Qos {
+    match topic_name {
+        // Odometry at 100 Hz: the tracker interpolates at scan time over the
+        // last 160 ms.
+        topic::ODOM | topic::SIM_WHEEL_STATE => Qos {
+            buffer: 16,
+            history: 4,
+        },
+        // The monitor reads timing once per 100 ms from up to five services
+        // at up to 100 Hz each.
+        topic::TIMING => Qos {
+            buffer: 256,
+            history: 0,
+        },
+        _ => Qos {
+            buffer: 4,
+            history: 1,
+        },
+    }
+}
+
+/// Most publishers a topic allows: the live one and one being restarted
+/// while the dead one is not yet cleaned up.
+const MAX_PUBLISHERS: usize = 2;
+/// Most subscribers a topic allows (stages, the monitor, `dodger echo`, tests).
+const MAX_SUBSCRIBERS: usize = 8;
+/// Most nodes (processes) a service allows.
+const MAX_NODES: usize = 32;
+
+/// One process's connection to the service set's shared memory.
+pub struct Bus {
+    node: Node<ipc::Service>,
+    prefix: String,
+}
+
+impl Bus {
+    /// Creates this process's node `node_name` for the service set `prefix`
+    /// (files in `/dev/shm` and `/tmp/iceoryx2` start with `<prefix>_`), after
+    /// removing what dead nodes of the set left behind. iceoryx2's own signal
+    /// handling is off: the loops watch signals themselves (a signalfd).
+    pub fn open(prefix: &str, node_name: &str) -> Result<Self, BusError> {
+        let config = iceoryx2_config(prefix)?;
+        cleanup_dead_nodes(&config);
+        let name = NodeName::new(node_name).map_err(|e| BusError::Name {
+            name: node_name.to_string(),
+            reason: format!("{e:?}"),
+        })?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| BusError::Node {
+                name: node_name.to_string(),
+                reason: format!("{e:?}"),
+            })?;
+        Ok(Self {
+            node,
+            prefix: prefix.to_string(),
+        })
+    }
+
+    /// The service set's prefix.
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    /// The iceoryx2 node.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    /// The full iceoryx2 service name of a topic.
+    pub fn service_name(&self, topic_name: &str) -> String {
+        format!("{}/{topic_name}", self.prefix)
+    }
+
+    fn services<T: Message>(
+        &self,
+        topic_name: &str,
+    ) -> Result<(PortFactoryPubSub<T>, PortFactoryEvent), BusError> {
+        let full = self.service_name(topic_name);
+        let name = ServiceName::new(&full).map_err(|e| BusError::Name {
+            name: full.clone(),
+            reason: format!("{e:?}"),
+        })?;
+        let q = qos(topic_name);
+        let data = self
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .enable_safe_overflow(true)
+            .subscriber_max_buffer_size(q.buffer)
+            .history_size(q.history)
+            .subscriber_max_borrowed_samples(2)
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .open_or_create()
+            .map_err(|e| BusError::Service {
+                topic: full.clone(),
+                reason: format!("{e:?}"),
+            })?;
+        let events = self
+            .node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(MAX_PUBLISHERS + 2)
+            .max_listeners(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .open_or_create()
+            .map_err(|e| BusError::Service {
+                topic: full.clone(),
+                reason: format!("{e:?}"),
+            })?;
+        Ok((data, events))
+    }
+
+    /// A publisher on `topic_name` with its notifier.
+    pub fn publisher<T: Message>(&self, topic_name: &str) -> Result<TopicPublisher<T>, BusError> {
+        let (data, events) = self.services::<T>(topic_name)?;
+        let full = self.service_name(topic_name);
+        let port_error = |port, e: String| BusError::Port {
+            port,
+            topic: full.clone(),
+            reason: e,
+        };
+        let publisher = data
+            .publisher_builder()
+            .max_loaned_samples(2)
+            .create()
+            .map_err(|e| port_error("publisher", format!("{e:?}")))?;
+        let notifier = events
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_error("notifier", format!("{e:?}")))?;
+        Ok(TopicPublisher {
+            publisher,
+            notifier,
+            seq: 0,
+            topic: full,
+        })
+    }
+
+    /// A subscriber on `topic_name` with its listener.
+    pub fn subscriber<T: Message>(&self, topic_name: &str) -> Result<TopicSubscriber<T>, BusError> {
+        let (data, events) = self.services::<T>(topic_name)?;
+        let full = self.service_name(topic_name);
+        let port_error = |port, e: String| BusError::Port {
+            port,
+            topic: full.clone(),
+            reason: e,
+        };
+        let subscriber = data
+            .subscriber_builder()
+            .buffer_size(qos(topic_name).buffer)
+            .create()
+            .map_err(|e| port_error("subscriber", format!("{e:?}")))?;
+        let listener = events
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error("listener", format!("{e:?}")))?;
+        Ok(TopicSubscriber {
+            subscriber,
+            listener,
+            last_seq: None,
+            gaps: 0,
+            topic: full,
+            _message: PhantomData,
+        })
+    }
+}
+
+type PortFactoryPubSub<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
+type PortFactoryEvent = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+
+/// The iceoryx2 configuration of a service set: its own file prefix, so its
+/// files are told apart from any other iceoryx2 user's (and tests' sets from
+/// each other and from a running robot).
+pub fn iceoryx2_config(prefix: &str) -> Result<Config, BusError> {
+    let mut config = Config::default();
+    let file_prefix = format!("{}_", file_prefix(prefix));
+    config.global.prefix = FileName::new(file_prefix.as_bytes()).map_err(|e| BusError::Name {
+        name: file_prefix.clone(),
+        reason: format!("{e:?}"),
+    })?;
+    Ok(config)
+}
+
+/// The prefix as it appears in file names (characters iceoryx2 file names
+/// allow; others become `_`).
+pub fn file_prefix(prefix: &str) -> String {
+    prefix
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Removes the resources of dead nodes (processes that were killed) of the
+/// service set; returns how many dead nodes were found.
+pub fn cleanup_dead_nodes(config: &Config) -> usize {
+    let mut dead = 0;
+    let _ = Node::<ipc::Service>::list(config, |state| {
+        if let NodeState::Dead(node) = state {
+            dead += 1;
+            let _ = node.try_remove_stale_resources();
+        }
+        CallbackProgression::Continue
+    });
+    dead
+}
+
+/// Number of live nodes of the service set (processes attached to it).
+pub fn live_nodes(config: &Config) -> usize {
+    let mut alive = 0;
+    let _ = Node::<ipc::Service>::list(config, |state| {
+        if let NodeState::Alive(_) = state {
+            alive += 1;
+        }
+        CallbackProgression::Continue
+    });
+    alive
+}
+
+/// Publishes messages of one type, stamping sequence number and publish time.
+pub struct TopicPublisher<T: Message> {
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+    seq: u64,
+    topic: String,
+}
+
+impl<T: Message> TopicPublisher<T> {
+    /// Loans a sample in shared memory, zeroes it, lets `fill` write the
+    /// message in place, stamps the header (`seq`, `publish_time_ns`; `fill`
+    /// sets the origin fields), sends it and notifies the listeners.
+    /// Returns the publish time, ns.
+    pub fn publish(&mut self, fill: impl FnOnce(&mut T)) -> Result<u64, BusError> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| self.error("loan", e))?;
+        let mut sample = sample.write_payload(T::zeroed());
+        fill(sample.payload_mut());
+        let now = monotonic_ns();
+        let header = sample.payload_mut().header_mut();
+        header.seq = self.seq;
+        header.publish_time_ns = now;
+        sample.send().map_err(|e| self.error("send", e))?;
+        self.seq += 1;
+        self.notifier
+            .notify()
+            .map_err(|e| self.error("notify", e))?;
+        Ok(now)
+    }
+
+    /// Messages published so far.
+    pub fn published(&self) -> u64 {
+        self.seq
+    }
+
+    fn error(&self, action: &'static str, e: impl std::fmt::Debug) -> BusError {
+        BusError::Transfer {
+            action,
+            topic: self.topic.clone(),
+            reason: format!("{e:?}"),
+        }
+    }
+}
+
+/// Receives messages of one type and counts the ones it missed.
+pub struct TopicSubscriber<T: Message> {
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+    last_seq: Option<u64>,
+    gaps: u64,
+    topic: String,
+    _message: PhantomData<T>,
+}
+
+/// A received message, in shared memory, with the time it was taken.
+pub struct Received<T: Message> {
+    sample: Sample<ipc::Service, T, ()>,
+    /// Monotonic time it was received, ns.
+    pub received_ns: u64,
+}
+
+impl<T: Message> Received<T> {
+    /// The message.
+    pub fn message(&self) -> &T {
+        self.sample.payload()
+    }
+
+    /// Receive time minus publish time, ns (0 if the clocks disagree).
+    pub fn latency_ns(&self) -> u64 {
+        self.received_ns
+            .saturating_sub(self.message().header().publish_time_ns)
+    }
+}
+
+impl<T: Message> TopicSubscriber<T> {
+    /// The listener woken by every publish, to wait on.
+    pub fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+
+    /// Consumes the pending wake-ups (so the wait blocks again).
+    pub fn clear_events(&self) {
+        let _ = self.listener.try_wait(|_| {});
+    }
+
+    /// The next waiting message, oldest first, or `None`.
+    pub fn receive(&mut self) -> Result<Option<Received<T>>, BusError> {
+        let sample = self.subscriber.receive().map_err(|e| BusError::Transfer {
+            action: "receive",
+            topic: self.topic.clone(),
+            reason: format!("{e:?}"),
+        })?;
+        let Some(sample) = sample else {
+            return Ok(None);
+        };
+        let received_ns = monotonic_ns();
+        let seq = sample.payload().header().seq;
+        match self.last_seq {
+            // A restarted publisher starts again at 0: not a gap.
+            Some(last) if seq > last + 1 => self.gaps += seq - last - 1,
+            _ => {}
+        }
+        self.last_seq = Some(seq);
+        Ok(Some(Received {
+            sample,
+            received_ns,
+        }))
+    }
+
+    /// The newest waiting message, dropping older ones (they count as seen,
+    /// not as gaps), or `None` if nothing is waiting.
+    pub fn latest(&mut self) -> Result<Option<Received<T>>, BusError> {
+        let mut newest = None;
+        while let Some(message) = self.receive()? {
+            newest = Some(message);
+        }
+        Ok(newest)
+    }
+
+    /// Messages missed so far, from gaps in the sequence numbers.
+    pub fn gaps(&self) -> u64 {
+        self.gaps
+    }
+}

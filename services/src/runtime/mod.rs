@@ -1,0 +1,11 @@
+//! The runtime every service process shares: the time base, fixed-rate
+//! ticks and deadlines, the waiter the loops sleep on, cycle timing, the
+//! IPC glue, real-time setup and logging.
+
+pub mod clock;
+pub mod cycle;
+pub mod ipc;
+pub mod logging;
+pub mod realtime;
+pub mod ticker;
+pub mod waiter;

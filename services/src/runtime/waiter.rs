@@ -1,0 +1,193 @@
+//! Sleeping until something happens: an input's event, a tick, a deadline
+//! or a termination signal, multiplexed with one `epoll`, with no heap
+//! allocation per wake-up.
+//!
+//! iceoryx2's WaitSet would do this, but in 0.10 each of its waits collects
+//! the triggered descriptors into a fresh `Vec` (one allocation per wake-up)
+//! and its deadlines ride on epoll's millisecond timeout. The loops here
+//! must not allocate after start-up, so they wait on the very same file
+//! descriptors (the iceoryx2 `Listener`'s, our timerfds) with a plain epoll
+//! and a fixed event buffer; deadlines are timerfds with ns precision.
+//!
+//! SIGINT and SIGTERM are blocked and read from a signalfd in the same
+//! epoll, so a termination request is just another wake-up and the loop
+//! shuts down cleanly (ports and nodes dropped) at a well-defined point.
+
+use std::os::fd::{AsFd, BorrowedFd};
+
+use iceoryx2::prelude::FileDescriptorBased;
+use nix::sys::epoll::{Epoll, EpollCreateFlags, EpollEvent, EpollFlags, EpollTimeout};
+use nix::sys::signal::{SigSet, Signal};
+use nix::sys::signalfd::{SfdFlags, SignalFd};
+
+/// Token of the termination signals in the waiter.
+const SIGNAL_TOKEN: u64 = u64::MAX;
+/// Most sources one wait reports at once.
+const MAX_EVENTS: usize = 16;
+
+/// Why the waiter could not be set up or waited on.
+#[derive(Debug, thiserror::Error)]
+pub enum WaiterError {
+    /// An epoll, signal mask or signalfd call failed.
+    #[error("{what}: {source}")]
+    System {
+        /// What was attempted.
+        what: &'static str,
+        /// The error number.
+        source: nix::Error,
+    },
+}
+
+/// Blocks SIGINT and SIGTERM in the calling thread (and so in the threads
+/// it starts later), so they are only ever read from a signalfd. Call it
+/// first thing in `main`, before any thread is spawned.
+pub fn block_termination_signals() -> Result<(), WaiterError> {
+    termination_signals()
+        .thread_block()
+        .map_err(|source| WaiterError::System {
+            what: "blocking SIGINT/SIGTERM",
+            source,
+        })
+}
+
+fn termination_signals() -> SigSet {
+    let mut set = SigSet::empty();
+    set.add(Signal::SIGINT);
+    set.add(Signal::SIGTERM);
+    set
+}
+
+/// What woke the waiter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// The source registered with this token is ready.
+    Ready(u64),
+    /// SIGINT or SIGTERM arrived: shut down.
+    Terminate,
+}
+
+/// An epoll over the loop's sources plus the termination signals.
+pub struct Waiter {
+    epoll: Epoll,
+    signals: SignalFd,
+    events: [EpollEvent; MAX_EVENTS],
+    ready: usize,
+    next: usize,
+}
+
+impl Waiter {
+    /// A waiter that already watches SIGINT and SIGTERM (which must have been
+    /// blocked with [`block_termination_signals`]).
+    pub fn new() -> Result<Self, WaiterError> {
+        let system = |what| move |source| WaiterError::System { what, source };
+        let epoll = Epoll::new(EpollCreateFlags::EPOLL_CLOEXEC).map_err(system("epoll_create"))?;
+        let signals = SignalFd::with_flags(
+            &termination_signals(),
+            SfdFlags::SFD_NONBLOCK | SfdFlags::SFD_CLOEXEC,
+        )
+        .map_err(system("signalfd"))?;
+        epoll
+            .add(
+                signals.as_fd(),
+                EpollEvent::new(EpollFlags::EPOLLIN, SIGNAL_TOKEN),
+            )
+            .map_err(system("epoll_ctl(signalfd)"))?;
+        Ok(Self {
+            epoll,
+            signals,
+            events: [EpollEvent::empty(); MAX_EVENTS],
+            ready: 0,
+            next: 0,
+        })
+    }
+
+    /// Watches `source` (an iceoryx2 listener, a [`super::ticker::Ticker`] or
+    /// [`super::ticker::Deadline`]); its readiness is reported as `token`.
+    ///
+    /// The source must outlive the waiter's use of it: the loops own both
+    /// and drop the waiter first.
+    // The two unsafe calls below are the only ones in the services: iceoryx2
+    // hands out a port's descriptor only through an unsafe accessor.
+    #[allow(unsafe_code)]
+    pub fn watch(
+        &mut self,
+        source: &impl FileDescriptorBased,
+        token: u64,
+    ) -> Result<(), WaiterError> {
+        // SAFETY: iceoryx2 exposes a port's descriptor only through the
+        // unsafe `native_handle`; it stays valid while `source` lives, which
+        // the caller guarantees for as long as the waiter is used.
+        let fd = unsafe { source.file_descriptor().native_handle() };
+        // SAFETY: as above, the descriptor outlives this registration.
+        let borrowed = unsafe { BorrowedFd::borrow_raw(fd) };
+        self.epoll
+            .add(borrowed, EpollEvent::new(EpollFlags::EPOLLIN, token))
+            .map_err(|source| WaiterError::System {
+                what: "epoll_ctl(add)",
+                source,
+            })
+    }
+
+    /// The next wake-up: a ready source or the termination request. Blocks
+    /// until one comes; a wait interrupted by another signal waits again.
+    pub fn next(&mut self) -> Result<Wake, WaiterError> {
+        loop {
+            while self.next < self.ready {
+                let token = self.events[self.next].data();
+                self.next += 1;
+                if token == SIGNAL_TOKEN {
+                    let _ = self.signals.read_signal();
+                    return Ok(Wake::Terminate);
+                }
+                return Ok(Wake::Ready(token));
+            }
+            self.next = 0;
+            self.ready = match self.epoll.wait(&mut self.events, EpollTimeout::NONE) {
+                Ok(n) => n,
+                Err(nix::Error::EINTR) => 0,
+                Err(source) => {
+                    return Err(WaiterError::System {
+                        what: "epoll_wait",
+                        source,
+                    });
+                }
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runtime::ticker::{Deadline, Ticker};
+
+    #[test]
+    fn a_tick_and_a_deadline_wake_the_waiter_with_their_tokens() {
+        let mut ticker = Ticker::new(3_000_000).unwrap();
+        let mut deadline = Deadline::new().unwrap();
+        let mut waiter = Waiter::new().unwrap();
+        waiter.watch(&ticker, 1).unwrap();
+        waiter.watch(&deadline, 2).unwrap();
+        deadline
+            .arm(crate::runtime::clock::monotonic_ns() + 1_000_000)
+            .unwrap();
+        let mut seen = Vec::new();
+        while seen.len() < 2 {
+            match waiter.next().unwrap() {
+                Wake::Ready(1) => {
+                    if ticker.take().is_some() {
+                        seen.push(1);
+                    }
+                }
+                Wake::Ready(2) => {
+                    if deadline.take().is_some() {
+                        seen.push(2);
+                    }
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+        // The 1 ms deadline fires before the 3 ms tick.
+        assert_eq!(seen, vec![2, 1]);
+    }
+}
