@@ -1,0 +1,746 @@
+//! The service set's configuration (`dodger.toml`): built-in defaults, then
+//! the file, then `DODGER_*` environment variables, then command-line
+//! `--set key=value` flags, each layer overriding the one before.
+//!
+//! The layers are merged as TOML tables, then read into [`ServiceConfig`]
+//! (unknown keys and wrong types rejected with the key's dotted path) and
+//! validated (ranges, and the wiring: every topic a configured service
+//! subscribes to has a publisher in the set). Every error names where the
+//! offending value came from: the file, the environment variable or the flag.
+//!
+//! An environment variable `DODGER_TIMING__COMMAND_TIMEOUT_MS=200` sets
+//! `timing.command_timeout_ms` (sections separated by `__`); its value is read
+//! as a TOML value, or as a string when it is not one.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use controller::config::{ConfigError, InvalidValue, check_positive, check_range};
+use controller::pipeline::ControllerConfig;
+use controller::robot::RobotParams;
+use ipc_types::topic;
+use serde::{Deserialize, Serialize};
+
+use crate::runtime::realtime::RealtimeConfig;
+
+/// Where the configuration file is looked for when none is given.
+pub const DEFAULT_CONFIG_PATHS: [&str; 2] = ["dodger.toml", "/etc/dodger/dodger.toml"];
+
+/// Prefix of the environment variables that override the file.
+pub const ENV_PREFIX: &str = "DODGER_";
+
+/// The whole service set's configuration.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ServiceConfig {
+    /// Name of the service set in shared memory: service names start with
+    /// `<prefix>/`, files with `<prefix>_`. Two sets with different prefixes
+    /// never see each other.
+    pub prefix: String,
+    /// Where the scans come from.
+    pub lidar: LidarConfig,
+    /// Fail-safe timing.
+    pub timing: TimingConfig,
+    /// The actuator.
+    pub actuator: ActuatorConfig,
+    /// The robot's body and drive limits (the sim driver takes them from its
+    /// scenario instead).
+    pub robot: RobotSection,
+    /// The path in the odometry frame, m (the sim driver takes it from its
+    /// scenario instead).
+    pub path: Vec<[f64; 2]>,
+    /// The algorithm's parameters (SPEC.md).
+    pub controller: ControllerConfig,
+    /// Real-time settings per service.
+    pub realtime: RealtimeSection,
+    /// The launcher's supervision.
+    pub launcher: LauncherConfig,
+}
+
+impl Default for ServiceConfig {
+    fn default() -> Self {
+        Self {
+            prefix: topic::DEFAULT_PREFIX.to_string(),
+            lidar: LidarConfig::default(),
+            timing: TimingConfig::default(),
+            actuator: ActuatorConfig::default(),
+            robot: RobotSection::default(),
+            path: vec![[6.0, 0.0]],
+            controller: ControllerConfig::default(),
+            realtime: RealtimeSection::default(),
+            launcher: LauncherConfig::default(),
+        }
+    }
+}
+
+/// Which lidar driver the `lidar` process runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DriverKind {
+    /// The simulated world of `lidar-driver-sim`, driven by the actuator's
+    /// sim backend.
+    Sim,
+    /// A recorded log (CARMEN or ROS bag), with its odometry.
+    Replay,
+}
+
+/// Section `[lidar]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LidarConfig {
+    /// The driver.
+    pub driver: DriverKind,
+    /// The sim driver's scenario file.
+    pub scenario: PathBuf,
+    /// The replay driver's recording.
+    pub log: Option<PathBuf>,
+    /// Replay speed: 1 is the recorded rate, 2 twice as fast.
+    pub speed: f64,
+}
+
+impl Default for LidarConfig {
+    fn default() -> Self {
+        Self {
+            driver: DriverKind::Sim,
+            scenario: PathBuf::from("scenarios/paper-crossing.toml"),
+            log: None,
+            speed: 1.0,
+        }
+    }
+}
+
+/// Section `[timing]`: the fail-safe rules of ARCHITECTURE.md.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimingConfig {
+    /// The actuator stops the wheels when its newest command's scan is older
+    /// than this, ms.
+    pub command_timeout_ms: f64,
+    /// Downstream stages treat an input as missing after this many scan
+    /// periods without one.
+    pub input_deadline_scans: f64,
+    /// Odometry older than this at a scan's time is stale, ms.
+    pub odometry_timeout_ms: f64,
+}
+
+impl Default for TimingConfig {
+    fn default() -> Self {
+        Self {
+            command_timeout_ms: 150.0,
+            input_deadline_scans: 3.0,
+            odometry_timeout_ms: 100.0,
+        }
+    }
+}
+
+/// Which wheel backend the actuator drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackendKind {
+    /// The simulated robot of the sim lidar driver, over shared memory.
+    Sim,
+    /// No wheels: commands are applied to nothing (replay); odometry comes
+    /// from the recording.
+    None,
+}
+
+/// Section `[actuator]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActuatorConfig {
+    /// The wheel backend.
+    pub backend: BackendKind,
+    /// Loop rate, Hz.
+    pub rate_hz: f64,
+}
+
+impl Default for ActuatorConfig {
+    fn default() -> Self {
+        Self {
+            backend: BackendKind::Sim,
+            rate_hz: 100.0,
+        }
+    }
+}
+
+/// Section `[robot]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotSection {
+    /// Footprint radius, m.
+    pub radius_m: f64,
+    /// Wheel base, m.
+    pub wheel_base_m: f64,
+    /// Wheel speed limit, m/s.
+    pub max_wheel_speed_m_s: f64,
+    /// Wheel acceleration limit, m/s^2.
+    pub max_accel_m_s2: f64,
+}
+
+impl Default for RobotSection {
+    fn default() -> Self {
+        let p = RobotParams::default();
+        Self {
+            radius_m: p.radius_m,
+            wheel_base_m: p.wheel_base_m,
+            max_wheel_speed_m_s: p.max_wheel_speed_m_s,
+            max_accel_m_s2: p.max_accel_m_s2,
+        }
+    }
+}
+
+impl RobotSection {
+    /// As the algorithms take it.
+    pub fn params(&self) -> RobotParams {
+        RobotParams {
+            radius_m: self.radius_m,
+            wheel_base_m: self.wheel_base_m,
+            max_wheel_speed_m_s: self.max_wheel_speed_m_s,
+            max_accel_m_s2: self.max_accel_m_s2,
+        }
+    }
+}
+
+/// Section `[realtime]`: one table per service.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RealtimeSection {
+    /// The lidar process.
+    pub lidar: RealtimeConfig,
+    /// The tracker.
+    pub tracker: RealtimeConfig,
+    /// The fuzzy controller.
+    pub fuzzy_controller: RealtimeConfig,
+    /// The actuator.
+    pub actuator: RealtimeConfig,
+    /// The monitor (normal priority unless configured).
+    pub monitor: RealtimeConfig,
+}
+
+/// Section `[launcher]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LauncherConfig {
+    /// First restart delay after a service died, ms; doubled on each death
+    /// in a row up to `restart_backoff_max_ms`.
+    pub restart_backoff_min_ms: u64,
+    /// Longest restart delay, ms.
+    pub restart_backoff_max_ms: u64,
+    /// Whether the monitor process is started.
+    pub monitor: bool,
+}
+
+impl Default for LauncherConfig {
+    fn default() -> Self {
+        Self {
+            restart_backoff_min_ms: 100,
+            restart_backoff_max_ms: 2000,
+            monitor: true,
+        }
+    }
+}
+
+/// A service of the set, and what it subscribes to and publishes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Service {
+    /// Lidar acquisition.
+    Lidar,
+    /// Obstacle tracking.
+    Tracker,
+    /// Fuzzy velocity control.
+    FuzzyController,
+    /// Wheel actuation.
+    Actuator,
+}
+
+impl Service {
+    /// The four stages, in pipeline order.
+    pub const ALL: [Service; 4] = [
+        Service::Lidar,
+        Service::Tracker,
+        Service::FuzzyController,
+        Service::Actuator,
+    ];
+
+    /// The process name (`dodger service <name>`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Service::Lidar => "lidar",
+            Service::Tracker => "tracker",
+            Service::FuzzyController => "fuzzy-controller",
+            Service::Actuator => "actuator",
+        }
+    }
+
+    /// The service a process name stands for.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// The id its timing messages carry.
+    pub fn id(self) -> ipc_types::ServiceId {
+        match self {
+            Service::Lidar => ipc_types::ServiceId::Lidar,
+            Service::Tracker => ipc_types::ServiceId::Tracker,
+            Service::FuzzyController => ipc_types::ServiceId::FuzzyController,
+            Service::Actuator => ipc_types::ServiceId::Actuator,
+        }
+    }
+
+    /// The topics it subscribes to under `config`.
+    pub fn subscribes(self, config: &ServiceConfig) -> Vec<&'static str> {
+        match self {
+            Service::Lidar => match config.lidar.driver {
+                DriverKind::Sim => vec![topic::SIM_WHEEL_CMD],
+                DriverKind::Replay => vec![],
+            },
+            Service::Tracker => vec![topic::SCAN, topic::ODOM],
+            Service::FuzzyController => vec![topic::OBSTACLES, topic::ODOM],
+            Service::Actuator => match config.actuator.backend {
+                BackendKind::Sim => vec![topic::CMD, topic::SIM_WHEEL_STATE],
+                BackendKind::None => vec![topic::CMD],
+            },
+        }
+    }
+
+    /// The topics it publishes under `config`.
+    pub fn publishes(self, config: &ServiceConfig) -> Vec<&'static str> {
+        match self {
+            Service::Lidar => match config.lidar.driver {
+                DriverKind::Sim => vec![topic::SCAN, topic::SIM_WHEEL_STATE, topic::SIM_STATUS],
+                DriverKind::Replay => vec![topic::SCAN, topic::ODOM],
+            },
+            Service::Tracker => vec![topic::OBSTACLES],
+            Service::FuzzyController => vec![topic::CMD],
+            Service::Actuator => match config.actuator.backend {
+                BackendKind::Sim => vec![topic::ODOM, topic::ACTUATOR, topic::SIM_WHEEL_CMD],
+                BackendKind::None => vec![topic::ACTUATOR],
+            },
+        }
+    }
+}
+
+impl ServiceConfig {
+    /// Checks ranges and the wiring; `prefix` is the keys' dotted path.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let valid_prefix = !self.prefix.is_empty()
+            && self.prefix.len() <= 64
+            && self
+                .prefix
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        if !valid_prefix {
+            return Err(InvalidValue::new(
+                "",
+                "prefix",
+                format!("{:?}", self.prefix),
+                "1 to 64 characters of a-z, A-Z, 0-9, - and _",
+            ));
+        }
+        check_positive("lidar.", "speed", self.lidar.speed, 1000.0)?;
+        if self.lidar.driver == DriverKind::Replay && self.lidar.log.is_none() {
+            return Err(InvalidValue::new(
+                "lidar.",
+                "log",
+                "none",
+                "a recording to replay when lidar.driver = \"replay\"",
+            ));
+        }
+        check_range(
+            "timing.",
+            "command_timeout_ms",
+            self.timing.command_timeout_ms,
+            10.0,
+            10_000.0,
+        )?;
+        check_range(
+            "timing.",
+            "input_deadline_scans",
+            self.timing.input_deadline_scans,
+            1.0,
+            100.0,
+        )?;
+        check_range(
+            "timing.",
+            "odometry_timeout_ms",
+            self.timing.odometry_timeout_ms,
+            5.0,
+            10_000.0,
+        )?;
+        check_range("actuator.", "rate_hz", self.actuator.rate_hz, 1.0, 2000.0)?;
+        self.robot.params().validate("robot.")?;
+        if self.path.is_empty() {
+            return Err(InvalidValue::new("", "path", "[]", "at least one waypoint"));
+        }
+        self.controller.validate("controller.")?;
+        for (name, rt) in [
+            ("lidar", &self.realtime.lidar),
+            ("tracker", &self.realtime.tracker),
+            ("fuzzy_controller", &self.realtime.fuzzy_controller),
+            ("actuator", &self.realtime.actuator),
+            ("monitor", &self.realtime.monitor),
+        ] {
+            if let Some(p) = rt.fifo_priority {
+                check_range(&format!("realtime.{name}."), "fifo_priority", p, 1, 99)?;
+            }
+        }
+        if self.launcher.restart_backoff_min_ms > self.launcher.restart_backoff_max_ms {
+            return Err(InvalidValue::new(
+                "launcher.",
+                "restart_backoff_min_ms",
+                self.launcher.restart_backoff_min_ms,
+                format!(
+                    "at most restart_backoff_max_ms ({})",
+                    self.launcher.restart_backoff_max_ms
+                ),
+            ));
+        }
+        self.check_wiring()
+    }
+
+    /// Every topic a service subscribes to has a publisher in the set, and
+    /// no topic has two.
+    pub fn check_wiring(&self) -> Result<(), InvalidValue> {
+        let mut publishers: BTreeMap<&str, Service> = BTreeMap::new();
+        for service in Service::ALL {
+            for t in service.publishes(self) {
+                if let Some(other) = publishers.insert(t, service) {
+                    return Err(InvalidValue::new(
+                        "",
+                        "actuator.backend",
+                        format!("{:?}", self.actuator.backend),
+                        format!(
+                            "a set where one service publishes `{t}` (now {} and {})",
+                            other.name(),
+                            service.name()
+                        ),
+                    ));
+                }
+            }
+        }
+        for service in Service::ALL {
+            for t in service.subscribes(self) {
+                if !publishers.contains_key(t) {
+                    return Err(InvalidValue::new(
+                        "",
+                        "lidar.driver",
+                        format!(
+                            "{:?} with actuator.backend {:?}",
+                            self.lidar.driver, self.actuator.backend
+                        ),
+                        format!(
+                            "a set where some service publishes `{t}`, which {} reads",
+                            service.name()
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The layers a configuration is built from, with where each value came from.
+#[derive(Debug, Default)]
+pub struct Layers {
+    merged: toml::Table,
+    /// Dotted key -> the label of the layer that set it last.
+    origin: BTreeMap<String, String>,
+}
+
+impl Layers {
+    /// Starts from the built-in defaults.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a TOML file (its path labels its values).
+    pub fn file(mut self, path: &Path) -> Result<Self, ConfigError> {
+        let label = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            file: label.clone(),
+            source,
+        })?;
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ConfigError::Parse {
+                file: label.clone(),
+                key: ".".to_string(),
+                message: e.to_string().trim_end().to_string(),
+            })?;
+        self.merge(table, &label);
+        Ok(self)
+    }
+
+    /// Adds the `DODGER_*` variables of `vars` (e.g. `std::env::vars()`).
+    pub fn environment(mut self, vars: impl IntoIterator<Item = (String, String)>) -> Self {
+        for (name, value) in vars {
+            let Some(rest) = name.strip_prefix(ENV_PREFIX) else {
+                continue;
+            };
+            // Variables the launcher and tests use for other things.
+            if rest.is_empty() || rest == "CONFIG" || rest == "DATA_DIR" || rest == "LOG" {
+                continue;
+            }
+            let key = rest.to_ascii_lowercase().replace("__", ".");
+            self.set(&key, &value, &format!("environment variable {name}"));
+        }
+        self
+    }
+
+    /// Adds `key=value` flags (`--set timing.command_timeout_ms=200`).
+    pub fn flags<'a>(
+        mut self,
+        settings: impl IntoIterator<Item = &'a str>,
+    ) -> Result<Self, ConfigError> {
+        for setting in settings {
+            let Some((key, value)) = setting.split_once('=') else {
+                return Err(ConfigError::Parse {
+                    file: "command line".to_string(),
+                    key: setting.to_string(),
+                    message: "expected --set key=value".to_string(),
+                });
+            };
+            self.set(key.trim(), value.trim(), &format!("flag --set {setting}"));
+        }
+        Ok(self)
+    }
+
+    /// Sets one dotted key; the value is read as TOML, else kept as a string.
+    pub fn set(&mut self, key: &str, value: &str, label: &str) {
+        let parsed = format!("v = {value}")
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(value.to_string()));
+        let mut table = toml::Table::new();
+        let mut parts: Vec<&str> = key.split('.').collect();
+        let last = parts.pop().unwrap_or(key);
+        let mut cursor = &mut table;
+        for part in parts {
+            cursor = cursor
+                .entry(part.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                .as_table_mut()
+                .expect("just inserted as a table");
+        }
+        cursor.insert(last.to_string(), parsed);
+        self.merge(table, label);
+    }
+
+    fn merge(&mut self, table: toml::Table, label: &str) {
+        merge_into(&mut self.merged, table, "", label, &mut self.origin);
+    }
+
+    /// Reads and validates the merged layers.
+    pub fn build(self) -> Result<ServiceConfig, ConfigError> {
+        let origin_of = |key: &str| -> String {
+            // The layer that set the key, or the nearest table above it.
+            let mut probe = key.to_string();
+            loop {
+                if let Some(label) = self.origin.get(&probe) {
+                    return label.clone();
+                }
+                match probe.rfind(['.', '[']) {
+                    Some(i) => probe.truncate(i),
+                    None => return "built-in defaults".to_string(),
+                }
+            }
+        };
+        let text = toml::to_string(&self.merged).map_err(|e| ConfigError::Parse {
+            file: "configuration".to_string(),
+            key: ".".to_string(),
+            message: e.to_string(),
+        })?;
+        let config: ServiceConfig = controller::config::parse_toml(&text, "configuration")
+            .map_err(|e| match e {
+                ConfigError::Parse { key, message, .. } => ConfigError::Parse {
+                    file: origin_of(&key),
+                    // The line numbers of the merged text mean nothing to the user.
+                    message: message.lines().last().unwrap_or_default().to_string(),
+                    key,
+                },
+                other => other,
+            })?;
+        config
+            .validate()
+            .map_err(|invalid| ConfigError::invalid(origin_of(&invalid.key), invalid))?;
+        Ok(config)
+    }
+}
+
+fn merge_into(
+    target: &mut toml::Table,
+    source: toml::Table,
+    path: &str,
+    label: &str,
+    origin: &mut BTreeMap<String, String>,
+) {
+    for (key, value) in source {
+        let dotted = if path.is_empty() {
+            key.clone()
+        } else {
+            format!("{path}.{key}")
+        };
+        match (target.get_mut(&key), value) {
+            (Some(toml::Value::Table(existing)), toml::Value::Table(incoming)) => {
+                merge_into(existing, incoming, &dotted, label, origin);
+            }
+            (_, value) => {
+                if let toml::Value::Table(t) = &value {
+                    record_origins(t, &dotted, label, origin);
+                }
+                origin.insert(dotted, label.to_string());
+                target.insert(key, value);
+            }
+        }
+    }
+}
+
+fn record_origins(
+    table: &toml::Table,
+    path: &str,
+    label: &str,
+    origin: &mut BTreeMap<String, String>,
+) {
+    for (key, value) in table {
+        let dotted = format!("{path}.{key}");
+        if let toml::Value::Table(t) = value {
+            record_origins(t, &dotted, label, origin);
+        }
+        origin.insert(dotted, label.to_string());
+    }
+}
+
+/// The configuration file to use: `explicit`, else `$DODGER_CONFIG`, else
+/// the first of [`DEFAULT_CONFIG_PATHS`] that exists, else none.
+pub fn find_config_file(explicit: Option<&Path>) -> Option<PathBuf> {
+    if let Some(path) = explicit {
+        return Some(path.to_path_buf());
+    }
+    if let Some(path) = std::env::var_os("DODGER_CONFIG") {
+        return Some(PathBuf::from(path));
+    }
+    DEFAULT_CONFIG_PATHS
+        .iter()
+        .map(PathBuf::from)
+        .find(|p| p.is_file())
+}
+
+/// Loads the configuration: defaults < file < environment < flags.
+pub fn load(file: Option<&Path>, settings: &[String]) -> Result<ServiceConfig, ConfigError> {
+    let mut layers = Layers::new();
+    if let Some(path) = find_config_file(file) {
+        layers = layers.file(&path)?;
+    }
+    layers
+        .environment(std::env::vars())
+        .flags(settings.iter().map(String::as_str))?
+        .build()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn build(
+        file_text: Option<&str>,
+        env: &[(&str, &str)],
+        flags: &[&str],
+    ) -> Result<ServiceConfig, ConfigError> {
+        let mut layers = Layers::new();
+        let dir = tempfile::tempdir().unwrap();
+        if let Some(text) = file_text {
+            let path = dir.path().join("dodger.toml");
+            std::fs::write(&path, text).unwrap();
+            layers = layers.file(&path)?;
+        }
+        layers
+            .environment(env.iter().map(|(k, v)| (k.to_string(), v.to_string())))
+            .flags(flags.iter().copied())?
+            .build()
+    }
+
+    #[test]
+    fn later_layers_override_earlier_ones() {
+        let config = build(
+            Some("[timing]\ncommand_timeout_ms = 200\ninput_deadline_scans = 4\n"),
+            &[("DODGER_TIMING__COMMAND_TIMEOUT_MS", "250")],
+            &["timing.input_deadline_scans=5"],
+        )
+        .unwrap();
+        assert_eq!(config.timing.command_timeout_ms, 250.0);
+        assert_eq!(config.timing.input_deadline_scans, 5.0);
+        assert_eq!(config.timing.odometry_timeout_ms, 100.0);
+    }
+
+    #[test]
+    fn an_unknown_key_in_the_file_names_the_file_and_the_key() {
+        let err = build(Some("[timing]\ncommand_timeout = 200\n"), &[], &[]).unwrap_err();
+        let text = err.to_string();
+        assert!(text.contains("dodger.toml"), "{text}");
+        assert!(text.contains("timing.command_timeout"), "{text}");
+    }
+
+    #[test]
+    fn an_out_of_range_value_names_the_layer_that_set_it() {
+        let err = build(None, &[("DODGER_TIMING__COMMAND_TIMEOUT_MS", "1")], &[]).unwrap_err();
+        let text = err.to_string();
+        assert!(
+            text.starts_with("environment variable DODGER_TIMING__COMMAND_TIMEOUT_MS"),
+            "{text}"
+        );
+        assert!(text.contains("10 <= value <= 10000"), "{text}");
+    }
+
+    #[test]
+    fn a_wrong_type_from_a_flag_names_the_flag() {
+        let err = build(None, &[], &["actuator.rate_hz=fast"]).unwrap_err();
+        assert!(
+            err.to_string().contains("flag --set actuator.rate_hz=fast"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn replay_without_a_log_is_rejected() {
+        let err = build(
+            Some("[lidar]\ndriver = \"replay\"\n[actuator]\nbackend = \"none\"\n"),
+            &[],
+            &[],
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("lidar.log"), "{err}");
+    }
+
+    #[test]
+    fn a_sim_driver_without_the_sim_backend_fails_the_wiring_check() {
+        let err = build(Some("[actuator]\nbackend = \"none\"\n"), &[], &[]).unwrap_err();
+        let text = err.to_string();
+        assert!(
+            text.contains("publishes `sim/wheel_cmd`, which lidar reads"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn two_publishers_of_odometry_fail_the_wiring_check() {
+        let err = build(
+            Some("[lidar]\ndriver = \"replay\"\nlog = \"x.bag\"\n"),
+            &[],
+            &[],
+        )
+        .unwrap_err();
+        assert!(
+            err.to_string().contains("one service publishes `odom`"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn the_defaults_are_a_valid_wired_sim_set() {
+        let config = build(None, &[], &[]).unwrap();
+        assert_eq!(config.lidar.driver, DriverKind::Sim);
+        assert!(config.check_wiring().is_ok());
+    }
+}
