@@ -1,7 +1,47 @@
 //! The dodger service set: lidar acquisition, obstacle tracking, fuzzy
 //! velocity control and wheel actuation as separate processes over iceoryx2,
 //! and the runtime they share.
+//!
+//! - [`runtime`]: the time base, ticks and deadlines, the waiter the loops
+//!   sleep on, cycle timing, the IPC glue, real-time setup, logging;
+//! - [`config`]: `dodger.toml` and its layers, the wiring check;
+//! - [`stages`]: the four processes; [`drivers`]: where scans come from
+//!   (sim, replay); [`replay`]: the recording readers;
+//! - [`stage`]: what every stage process does around its loop.
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicU64;
 
 pub mod config;
+pub mod drivers;
+pub mod odometry_history;
 pub mod replay;
 pub mod runtime;
+pub mod stage;
+pub mod stages;
+
+/// The logging queue's counter of dropped records, when logging is on.
+pub type LogDrops = Option<Arc<AtomicU64>>;
+
+/// Runs stage `service` of the set configured by `config` until SIGINT or
+/// SIGTERM. Call [`runtime::waiter::block_termination_signals`] first.
+pub fn run_service(
+    service: config::Service,
+    config: &config::ServiceConfig,
+    log_drops: LogDrops,
+) -> Result<(), stage::StageError> {
+    // The span's name is what every log record of the process starts with.
+    let span = match service {
+        config::Service::Lidar => tracing::info_span!("lidar"),
+        config::Service::Tracker => tracing::info_span!("tracker"),
+        config::Service::FuzzyController => tracing::info_span!("fuzzy-controller"),
+        config::Service::Actuator => tracing::info_span!("actuator"),
+    };
+    let _entered = span.enter();
+    match service {
+        config::Service::Lidar => stages::lidar::run(config, log_drops),
+        config::Service::Tracker => stages::tracker::run(config, log_drops),
+        config::Service::FuzzyController => stages::fuzzy_controller::run(config, log_drops),
+        config::Service::Actuator => stages::actuator::run(config, log_drops),
+    }
+}

@@ -96,9 +96,9 @@ impl CycleStats {
         self.timing.truncations += n;
     }
 
-    /// Counts `n` input messages missed (from sequence-number gaps).
-    pub fn input_gaps(&mut self, n: u64) {
-        self.timing.input_gaps += n;
+    /// Sets the input messages missed so far (from sequence-number gaps).
+    pub fn set_input_gaps(&mut self, total: u64) {
+        self.timing.input_gaps = total;
     }
 
     /// Sets the count of log records dropped so far.

@@ -1,0 +1,37 @@
+//! Lidar drivers: where the `lidar` process gets its scans. One
+//! implementation per source; a hardware driver is one more implementation
+//! of [`LidarDriver`], and nothing else changes.
+
+pub mod replay;
+pub mod sim;
+
+use ipc_types::LaserScan;
+
+use crate::runtime::ipc::TopicPublisher;
+use crate::stage::StageError;
+
+/// What a tick of a driver did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TickOutcome {
+    /// The scan published, as `(seq, origin time ns)`, if one was.
+    pub scan: Option<(u64, u64)>,
+    /// Beams dropped because the source had more than the message holds.
+    pub truncated_beams: u64,
+    /// Whether the source has nothing more to give (end of a recording).
+    pub finished: bool,
+}
+
+/// A source of scans, ticked by the `lidar` process's fixed-rate loop.
+pub trait LidarDriver {
+    /// Period of the loop's tick, ns: the rate at which the driver must be
+    /// polled (a sensor's scan rate, a simulation's physics step).
+    fn tick_period_ns(&self) -> u64;
+
+    /// One tick at monotonic `now_ns`: publish what is due into `scans`
+    /// (loan, write in place, send) and anything else the driver carries.
+    fn tick(
+        &mut self,
+        now_ns: u64,
+        scans: &mut TopicPublisher<LaserScan>,
+    ) -> Result<TickOutcome, StageError>;
+}

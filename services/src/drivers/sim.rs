@@ -1,0 +1,127 @@
+//! The sim driver: hosts the world of `lidar-driver-sim` in real time. Each
+//! tick advances physics to the wall clock with the wheel speeds the
+//! actuator's sim backend sent, publishes what the simulated encoders
+//! measure, and the scan when one is due, plus the world's own account of
+//! the episode ([`SimStatus`]).
+//!
+//! The simulated motor controller has its own watchdog, as real ones do:
+//! wheel commands older than [`MOTOR_TIMEOUT_NS`] count as zero, so a dead
+//! actuator cannot leave the robot running.
+
+use ipc_types::{LaserScan, SimStatus, WheelSpeeds, topic};
+use lidar_driver_sim::{Scenario, World};
+
+use super::{LidarDriver, TickOutcome};
+use crate::runtime::ipc::{Bus, TopicPublisher, TopicSubscriber};
+use crate::stage::StageError;
+
+/// Wheel commands older than this are ignored by the simulated motors, ns.
+pub const MOTOR_TIMEOUT_NS: u64 = 100_000_000;
+
+/// The simulated world as a lidar driver.
+pub struct SimDriver {
+    world: World,
+    start_ns: Option<u64>,
+    wheel_commands: TopicSubscriber<WheelSpeeds>,
+    wheel_state: TopicPublisher<WheelSpeeds>,
+    status: TopicPublisher<SimStatus>,
+    command: Option<WheelSpeeds>,
+    period_ns: u64,
+}
+
+impl SimDriver {
+    /// Builds the world of `scenario` and opens the sim topics.
+    pub fn new(scenario: &Scenario, bus: &Bus) -> Result<Self, StageError> {
+        let world = World::new(scenario)
+            .map_err(|e| controller::config::ConfigError::invalid(&scenario.name, e))?;
+        let period_ns = (world.physics_dt_s() * 1e9).round() as u64;
+        Ok(Self {
+            world,
+            start_ns: None,
+            wheel_commands: bus.subscriber(topic::SIM_WHEEL_CMD)?,
+            wheel_state: bus.publisher(topic::SIM_WHEEL_STATE)?,
+            status: bus.publisher(topic::SIM_STATUS)?,
+            command: None,
+            period_ns: period_ns.max(1),
+        })
+    }
+
+    /// The wheel speeds the motors run at now.
+    fn wheels(&self, now_ns: u64) -> (f64, f64) {
+        match &self.command {
+            Some(c) if now_ns.saturating_sub(c.stamp_ns) <= MOTOR_TIMEOUT_NS => (c.left_m_s, c.right_m_s),
+            _ => (0.0, 0.0),
+        }
+    }
+}
+
+impl LidarDriver for SimDriver {
+    fn tick_period_ns(&self) -> u64 {
+        self.period_ns
+    }
+
+    fn tick(
+        &mut self,
+        now_ns: u64,
+        scans: &mut TopicPublisher<LaserScan>,
+    ) -> Result<TickOutcome, StageError> {
+        let start = *self.start_ns.get_or_insert(now_ns);
+        if let Some(latest) = self.wheel_commands.latest()? {
+            self.command = Some(*latest.message());
+        }
+        let mut outcome = TickOutcome::default();
+        // Catch up with the wall clock: a late tick runs several steps.
+        while start + self.world.time_ns() + self.period_ns <= now_ns {
+            if self.world.scan_due() {
+                let origin = start + self.world.time_ns();
+                let world = &mut self.world;
+                let mut seq = 0;
+                let mut truncated = 0;
+                scans.publish(|scan| {
+                    world.scan(scan);
+                    scan.header.origin_scan_time_ns = origin;
+                    seq = scan.header.origin_scan_seq;
+                    truncated = u64::from(scan.truncated_beams);
+                })?;
+                outcome.scan = Some((seq, origin));
+                outcome.truncated_beams += truncated;
+                self.publish_status(start)?;
+            }
+            let (left, right) = self.wheels(start + self.world.time_ns());
+            self.world.step(left, right);
+            let world = &self.world;
+            self.wheel_state.publish(|w| {
+                world.write_wheel_state(w);
+                w.stamp_ns = start + world.time_ns();
+            })?;
+        }
+        Ok(outcome)
+    }
+}
+
+impl SimDriver {
+    fn publish_status(&mut self, start_ns: u64) -> Result<(), StageError> {
+        let world = &self.world;
+        let outcome = world.outcome();
+        let truth = world.robot().state();
+        self.status.publish(|s| {
+            s.header.origin_scan_time_ns = start_ns + world.time_ns();
+            s.sim_time_s = world.time_s();
+            s.x_m = truth.pose.x_m;
+            s.y_m = truth.pose.y_m;
+            s.yaw_rad = truth.pose.yaw_rad;
+            s.speed_m_s = truth.v_m_s;
+            s.time_to_goal_s = outcome.time_to_goal_s.unwrap_or(-1.0);
+            s.min_clearance_m = outcome.min_clearance_m;
+            s.min_moving_clearance_m = outcome.min_moving_clearance_m;
+            s.stopped_time_s = outcome.stopped_time_s;
+            s.path_length_m = outcome.path_length_m;
+            s.scans = outcome.scans;
+            s.collisions = outcome.collisions;
+            s.robot_fault_collisions = outcome.robot_fault_collisions;
+            s.goal_reached = u32::from(outcome.goal_reached);
+            s.done = u32::from(world.done());
+        })?;
+        Ok(())
+    }
+}

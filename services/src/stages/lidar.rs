@@ -1,0 +1,66 @@
+//! The `lidar` process: the pacemaker of the set. It ticks its driver at
+//! the driver's rate on absolute deadlines and publishes the scans.
+
+use ipc_types::{LaserScan, topic};
+
+use crate::LogDrops;
+use crate::config::{DriverKind, Service, ServiceConfig};
+use crate::drivers::replay::ReplayDriver;
+use crate::drivers::sim::SimDriver;
+use crate::drivers::LidarDriver;
+use crate::runtime::clock::monotonic_ns;
+use crate::runtime::ticker::Ticker;
+use crate::runtime::waiter::Wake;
+use crate::stage::{StageError, StageRuntime};
+
+const TICK: u64 = 1;
+
+/// Runs the lidar until SIGINT or SIGTERM (a finished recording keeps the
+/// process alive, publishing nothing, until it is told to stop).
+pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError> {
+    // The bus is needed to build the driver, whose rate sets the period:
+    // start with a provisional period, then use the driver's.
+    let mut rt = StageRuntime::start(Service::Lidar, config, 50_000_000, log_drops)?;
+    let mut driver: Box<dyn LidarDriver> = match config.lidar.driver {
+        DriverKind::Sim => {
+            let scenario = lidar_driver_sim::Scenario::load(&config.lidar.scenario)?;
+            Box::new(SimDriver::new(&scenario, &rt.bus)?)
+        }
+        DriverKind::Replay => {
+            let path = config.lidar.log.as_deref().unwrap_or(std::path::Path::new(""));
+            Box::new(ReplayDriver::new(path, config.lidar.speed, &rt.bus)?)
+        }
+    };
+    rt.stats = crate::runtime::cycle::CycleStats::new(Service::Lidar.id(), driver.tick_period_ns());
+    let mut scans = rt.bus.publisher::<LaserScan>(topic::SCAN)?;
+    let mut ticker = Ticker::new(driver.tick_period_ns())?;
+    rt.waiter.watch(&ticker, TICK)?;
+    let mut finished = false;
+
+    loop {
+        match rt.waiter.next()? {
+            Wake::Terminate => break,
+            Wake::Ready(TICK) => {
+                let Some((deadline, missed)) = ticker.take() else {
+                    continue;
+                };
+                rt.stats.missed_ticks(missed);
+                let cycle = rt.stats.begin(deadline);
+                let outcome = driver.tick(monotonic_ns(), &mut scans)?;
+                rt.stats.truncated(outcome.truncated_beams);
+                if outcome.finished && !finished {
+                    finished = true;
+                    tracing::info!(scans = scans.published(), "recording finished");
+                }
+                let (latency, origin) = match outcome.scan {
+                    Some((seq, time)) => (monotonic_ns().saturating_sub(time), (seq, time)),
+                    None => (0, (0, 0)),
+                };
+                rt.finish_cycle(cycle, 0, latency, origin)?;
+            }
+            Wake::Ready(_) => {}
+        }
+    }
+    tracing::info!("stopping");
+    Ok(())
+}
