@@ -9,17 +9,212 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 #[derive(Debug, Parser)]
 #[command(name = "dodger", version, about, long_about = None)]
 pub struct Cli {
-    /// What to do.
+    /// What to do; with none, `dodger run`: the whole service set on the
+    /// simulated lidar with the paper's scenario.
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
 }
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Start the whole service set, run one episode (to the goal, the time
+    /// limit or the end of the log), stop it and print the outcome.
+    Run(RunArgs),
+    /// Start the whole service set and run it until SIGINT or SIGTERM.
+    Up(SetArgs),
+    /// Run one process of the set (the launcher and systemd start these).
+    Service(ServiceArgs),
     /// Evaluate or draw the fuzzy velocity controller.
     #[command(subcommand)]
     Fuzzy(FuzzyCommand),
+    /// Run the algorithm against the simulated world, in one process.
+    #[command(subcommand)]
+    Sim(SimCommand),
+}
+
+/// Which configuration the service set runs with.
+#[derive(Debug, Clone, Default, Args)]
+pub struct SetArgs {
+    /// The configuration file (default: `$DODGER_CONFIG`, `./dodger.toml`,
+    /// `/etc/dodger/dodger.toml`, the first that exists).
+    #[arg(long, value_name = "F")]
+    pub config: Option<PathBuf>,
+    /// Override one configuration key (repeatable), e.g.
+    /// `--set timing.command_timeout_ms=200`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub settings: Vec<String>,
+    /// The sim driver's scenario (sets `lidar.scenario`).
+    #[arg(long, value_name = "F")]
+    pub scenario: Option<PathBuf>,
+    /// The lidar driver (sets `lidar.driver`; `replay` also sets
+    /// `actuator.backend = "none"`).
+    #[arg(long, value_enum)]
+    pub driver: Option<DriverArg>,
+    /// The recording to replay (sets `lidar.log`).
+    #[arg(long, value_name = "F")]
+    pub log: Option<PathBuf>,
+    /// Replay speed, 1 = recorded rate (sets `lidar.speed`).
+    #[arg(long, value_name = "X")]
+    pub speed: Option<f64>,
+    /// The shared-memory prefix of the set (sets `prefix`).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Do not start the monitor process.
+    #[arg(long)]
+    pub no_monitor: bool,
+}
+
+/// `dodger run`
+#[derive(Debug, Clone, Default, Args)]
+pub struct RunArgs {
+    /// The set's configuration.
+    #[command(flatten)]
+    pub set: SetArgs,
+    /// Stop after this many seconds of wall-clock time at the latest.
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// Also write the summary as JSON to this file.
+    #[arg(long, value_name = "F")]
+    pub summary_json: Option<PathBuf>,
+}
+
+/// `dodger service`
+#[derive(Debug, Args)]
+pub struct ServiceArgs {
+    /// The process: lidar, tracker, fuzzy-controller, actuator or monitor.
+    pub name: String,
+    /// The configuration file.
+    #[arg(long, value_name = "F")]
+    pub config: Option<PathBuf>,
+    /// Override one configuration key (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub settings: Vec<String>,
+}
+
+/// The lidar drivers `--driver` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DriverArg {
+    /// The simulated world.
+    Sim,
+    /// A recorded log.
+    Replay,
+}
+
+/// `dodger sim ...`
+#[derive(Debug, Subcommand)]
+pub enum SimCommand {
+    /// Run one scenario file in lockstep and print its outcome.
+    Run(SimRunArgs),
+    /// Run many random arenas in parallel and print the rates.
+    Batch(SimBatchArgs),
+}
+
+/// Which controller drives, and how the fuzzy one is set up.
+#[derive(Debug, Args)]
+pub struct ControllerArgs {
+    /// Controller parameters (a TOML file with `[tracking]`, `[fuzzy]`,
+    /// `[steering]`, `[supervisor]`, `[crossing]` tables), replacing the
+    /// scenario's `[controller]` table; the flags below apply on top.
+    #[arg(long, value_name = "F")]
+    pub controller_config: Option<PathBuf>,
+    /// The controller: the fuzzy scheme or a baseline.
+    #[arg(long, value_enum, default_value_t = PolicyArg::Fuzzy)]
+    pub controller: PolicyArg,
+    /// The fuzzy engine's operators.
+    #[arg(long, value_enum)]
+    pub fuzzy_variant: Option<FuzzyVariant>,
+    /// The velocity estimator of the tracker.
+    #[arg(long, value_enum)]
+    pub estimator: Option<EstimatorArg>,
+    /// The major-obstacle selector.
+    #[arg(long, value_enum)]
+    pub selector: Option<SelectorArg>,
+    /// The safety supervisor (SPEC.md section 2b); `off` runs the paper as published.
+    #[arg(long, value_enum)]
+    pub supervisor: Option<Switch>,
+}
+
+/// `dodger sim run`
+#[derive(Debug, Args)]
+pub struct SimRunArgs {
+    /// The scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Print the outcome as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Draw the run (map and time series) to this `.png` or `.svg`.
+    #[arg(long, value_name = "F.png|F.svg")]
+    pub plot: Option<PathBuf>,
+    /// Write one CSV row per scan to this file.
+    #[arg(long, value_name = "F.csv")]
+    pub timeline: Option<PathBuf>,
+    /// The controller.
+    #[command(flatten)]
+    pub controller: ControllerArgs,
+}
+
+/// `dodger sim batch`
+#[derive(Debug, Args)]
+pub struct SimBatchArgs {
+    /// Moving obstacles per arena.
+    #[arg(long, default_value_t = 1)]
+    pub obstacles: usize,
+    /// Number of episodes.
+    #[arg(long, default_value_t = 100)]
+    pub episodes: usize,
+    /// Seed of the batch.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print the figures as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the scenario of every episode with a robot-fault collision or
+    /// that missed the goal into this folder (`episode-N.toml`), to replay
+    /// with `dodger sim run`.
+    #[arg(long, value_name = "DIR")]
+    pub save_failures: Option<PathBuf>,
+    /// The controller.
+    #[command(flatten)]
+    pub controller: ControllerArgs,
+}
+
+/// The controllers `--controller` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PolicyArg {
+    /// The fuzzy scheme.
+    Fuzzy,
+    /// Constant "average" speed, no avoidance.
+    Constant,
+    /// Collision-monitor stop and slow-down zones.
+    Zones,
+}
+
+/// The estimators `--estimator` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum EstimatorArg {
+    /// Finite difference (paper Eq. 3).
+    Fd,
+    /// Constant-velocity Kalman filter.
+    Kf,
+}
+
+/// The selectors `--selector` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SelectorArg {
+    /// Smallest predicted distance (paper Eq. 5).
+    Paper,
+    /// Smallest distance at the closest point of approach.
+    Cpa,
+}
+
+/// On or off.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Switch {
+    /// On.
+    On,
+    /// Off.
+    Off,
 }
 
 /// `dodger fuzzy ...`

@@ -55,6 +55,8 @@ pub struct ServiceConfig {
     pub realtime: RealtimeSection,
     /// The launcher's supervision.
     pub launcher: LauncherConfig,
+    /// The monitor.
+    pub monitor: MonitorConfig,
 }
 
 impl Default for ServiceConfig {
@@ -69,6 +71,7 @@ impl Default for ServiceConfig {
             controller: ControllerConfig::default(),
             realtime: RealtimeSection::default(),
             launcher: LauncherConfig::default(),
+            monitor: MonitorConfig::default(),
         }
     }
 }
@@ -240,6 +243,30 @@ impl Default for LauncherConfig {
     }
 }
 
+/// Section `[monitor]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MonitorConfig {
+    /// Where the report (JSON) and its figures are written, every second
+    /// and on exit; none writes no report.
+    pub report_dir: Option<PathBuf>,
+    /// Refresh a table of every measurement on stdout once a second.
+    pub live: bool,
+    /// Serve the figures in the Prometheus text format on this address
+    /// (`127.0.0.1:9187`); none serves nothing.
+    pub prometheus: Option<String>,
+}
+
+impl Default for MonitorConfig {
+    fn default() -> Self {
+        Self {
+            report_dir: None,
+            live: false,
+            prometheus: None,
+        }
+    }
+}
+
 /// A service of the set, and what it subscribes to and publishes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Service {
@@ -308,7 +335,7 @@ impl Service {
         match self {
             Service::Lidar => match config.lidar.driver {
                 DriverKind::Sim => vec![topic::SCAN, topic::SIM_WHEEL_STATE, topic::SIM_STATUS],
-                DriverKind::Replay => vec![topic::SCAN, topic::ODOM],
+                DriverKind::Replay => vec![topic::SCAN, topic::ODOM, topic::SIM_STATUS],
             },
             Service::Tracker => vec![topic::OBSTACLES],
             Service::FuzzyController => vec![topic::CMD],

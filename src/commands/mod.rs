@@ -1,6 +1,9 @@
 //! The subcommands of `dodger`, one module each.
 
 mod fuzzy;
+mod run;
+mod service;
+mod sim;
 
 use std::process::ExitCode;
 
@@ -17,8 +20,21 @@ pub struct InputError(pub String);
 /// Runs the subcommand.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Fuzzy(command) => fuzzy::run(command),
+        None => run::run(&crate::cli::RunArgs::default()),
+        Some(Command::Run(args)) => run::run(&args),
+        Some(Command::Up(args)) => run::up(&args),
+        Some(Command::Service(args)) => service::run(&args),
+        Some(Command::Fuzzy(command)) => fuzzy::run(command),
+        Some(Command::Sim(command)) => sim::run(command),
     }
+}
+
+/// The log level: `DODGER_LOG` (error, warn, info, debug, trace), else info.
+pub fn log_level() -> tracing::Level {
+    std::env::var("DODGER_LOG")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(tracing::Level::INFO)
 }
 
 /// The exit status for an error: 2 for bad input or configuration, 1 otherwise.

@@ -8,10 +8,13 @@
 //! (`start + (t - t0) / speed`). At a speed above 1 the stamps therefore run
 //! ahead of the wall clock; the actuator has no wheels in a replay, so no
 //! watchdog reads them.
+//!
+//! Its progress (scans published, finished) goes out on the driver status
+//! topic, `sim/status`, where the launcher sees the end of the recording.
 
 use std::path::Path;
 
-use ipc_types::{LaserScan, Odometry, topic};
+use ipc_types::{LaserScan, Odometry, SimStatus, topic};
 
 use super::{LidarDriver, TickOutcome};
 use crate::replay::{Recording, RecordingSummary, ReplayEvent};
@@ -29,6 +32,7 @@ pub struct ReplayDriver {
     first_event_ns: u64,
     start_ns: Option<u64>,
     odometry: TopicPublisher<Odometry>,
+    status: TopicPublisher<SimStatus>,
     scans_published: u64,
     summary: RecordingSummary,
 }
@@ -59,6 +63,7 @@ impl ReplayDriver {
             first_event_ns,
             start_ns: None,
             odometry: bus.publisher(topic::ODOM)?,
+            status: bus.publisher(topic::SIM_STATUS)?,
             scans_published: 0,
             summary,
         })
@@ -126,6 +131,15 @@ impl LidarDriver for ReplayDriver {
             self.next += 1;
         }
         outcome.finished = self.next >= self.events.len();
+        if outcome.finished || outcome.scan.is_some() {
+            // Progress for the launcher, which ends the run at the end.
+            let scans = self.scans_published;
+            let finished = outcome.finished;
+            self.status.publish(|s| {
+                s.scans = scans;
+                s.done = u32::from(finished);
+            })?;
+        }
         Ok(outcome)
     }
 }

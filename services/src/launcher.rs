@@ -1,0 +1,420 @@
+//! The launcher (`dodger run`, `dodger up`): starts the service set as
+//! separate processes, supervises them (a service that dies is restarted
+//! with bounded backoff while the others keep their fail-safe behaviour),
+//! ends the episode at the goal, the time limit or the end of the log,
+//! stops the set cleanly and reports what happened.
+//!
+//! Every child is the `dodger` binary itself (`dodger service <name>
+//! --config <file>`), given the launcher's effective configuration as a
+//! file, so all processes agree. Children die with the launcher (the kernel
+//! sends them SIGTERM when it exits, see [`die_with_parent`]).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+
+use ipc_types::{SimStatus, TrackedObstacles, topic};
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+use serde::Serialize;
+
+use crate::config::{DriverKind, Service, ServiceConfig};
+use crate::runtime::clock::s_to_ns;
+use crate::runtime::ipc::{Bus, BusError, cleanup_dead_nodes, iceoryx2_config};
+use crate::runtime::ticker::{Ticker, TickerError};
+use crate::runtime::waiter::{Wake, Waiter, WaiterError};
+
+/// Why the launcher failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchError {
+    /// A child could not be started.
+    #[error("cannot start `{name}`: {source}")]
+    Spawn {
+        /// The process.
+        name: String,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// The effective configuration could not be written.
+    #[error("cannot write the configuration file {path}: {reason}")]
+    ConfigFile {
+        /// Where.
+        path: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// Shared memory failed.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    /// The supervision loop's waiter failed.
+    #[error(transparent)]
+    Waiter(#[from] WaiterError),
+    /// The supervision tick failed.
+    #[error(transparent)]
+    Ticker(#[from] TickerError),
+}
+
+/// How long the set runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunMode {
+    /// One episode: until the goal, the time limit or the end of the log,
+    /// or `duration_s` if given (whichever comes first), or a signal.
+    Episode {
+        /// Wall-clock limit, s.
+        duration_s: Option<f64>,
+    },
+    /// Until SIGINT or SIGTERM (`dodger up`).
+    UntilSignal,
+}
+
+/// What to launch.
+#[derive(Debug, Clone)]
+pub struct LaunchOptions {
+    /// The set's configuration.
+    pub config: ServiceConfig,
+    /// The `dodger` executable the children run.
+    pub executable: PathBuf,
+    /// How long to run.
+    pub mode: RunMode,
+    /// Extra processes to start with the set (name, arguments after the
+    /// executable), e.g. the monitor; they are stopped last.
+    pub companions: Vec<(String, Vec<String>)>,
+}
+
+/// How the episode went, as the launcher saw it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// The lidar driver.
+    pub driver: String,
+    /// Wall-clock time the set ran, s.
+    pub wall_time_s: f64,
+    /// Why the run ended.
+    pub ended_by: String,
+    /// The sim world's account (sim driver only).
+    pub sim: Option<SimOutcome>,
+    /// Obstacle lists seen.
+    pub obstacle_lists: u64,
+    /// Distinct track ids seen.
+    pub tracks: u64,
+    /// Distinct track ids ever classified moving.
+    pub moving_tracks: u64,
+    /// Lists with at least one moving track.
+    pub lists_with_moving_tracks: u64,
+    /// Service restarts, by service.
+    pub restarts: BTreeMap<String, u32>,
+}
+
+/// The sim world's account of the episode (SPEC.md section 4).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct SimOutcome {
+    /// Whether the goal was reached.
+    pub goal_reached: bool,
+    /// Sim time of reaching it, s.
+    pub time_to_goal_s: Option<f64>,
+    /// Collisions.
+    pub collisions: u32,
+    /// Collisions while the robot moved.
+    pub robot_fault_collisions: u32,
+    /// Smallest clearance to anything, m.
+    pub min_clearance_m: f64,
+    /// Smallest clearance to moving obstacles, m.
+    pub min_moving_clearance_m: f64,
+    /// Time stopped before the goal, s.
+    pub stopped_time_s: f64,
+    /// Path driven, m.
+    pub path_length_m: f64,
+    /// Scans taken.
+    pub scans: u64,
+    /// Sim time at the end, s.
+    pub sim_time_s: f64,
+}
+
+impl SimOutcome {
+    fn from_status(s: &SimStatus) -> Self {
+        Self {
+            goal_reached: s.goal_reached != 0,
+            time_to_goal_s: (s.time_to_goal_s >= 0.0).then_some(s.time_to_goal_s),
+            collisions: s.collisions,
+            robot_fault_collisions: s.robot_fault_collisions,
+            min_clearance_m: s.min_clearance_m,
+            min_moving_clearance_m: s.min_moving_clearance_m,
+            stopped_time_s: s.stopped_time_s,
+            path_length_m: s.path_length_m,
+            scans: s.scans,
+            sim_time_s: s.sim_time_s,
+        }
+    }
+}
+
+/// Makes the calling process receive SIGTERM when its parent dies, and
+/// exits at once if the parent is already gone (the launcher was killed
+/// before this process got here). Services call this first thing.
+pub fn die_with_parent() {
+    let _ = nix::sys::prctl::set_pdeathsig(Some(Signal::SIGTERM));
+    if nix::unistd::getppid() == Pid::from_raw(1) {
+        std::process::exit(0);
+    }
+}
+
+/// One supervised child process.
+struct Supervised {
+    name: String,
+    args: Vec<String>,
+    child: Option<Child>,
+    deaths_in_a_row: u32,
+    restart_at: Option<Instant>,
+    started_at: Instant,
+}
+
+impl Supervised {
+    fn spawn(&mut self, executable: &Path) -> Result<(), LaunchError> {
+        let child = Command::new(executable)
+            .args(&self.args)
+            .spawn()
+            .map_err(|source| LaunchError::Spawn {
+                name: self.name.clone(),
+                source,
+            })?;
+        self.child = Some(child);
+        self.started_at = Instant::now();
+        self.restart_at = None;
+        Ok(())
+    }
+
+    fn pid(&self) -> Option<Pid> {
+        self.child.as_ref().map(|c| Pid::from_raw(c.id() as i32))
+    }
+}
+
+/// Bounded exponential backoff: `min * 2^(deaths-1)`, at most `max`.
+pub fn backoff(deaths_in_a_row: u32, min: Duration, max: Duration) -> Duration {
+    let factor = 1u32 << deaths_in_a_row.saturating_sub(1).min(16);
+    (min * factor).min(max)
+}
+
+/// A service that ran this long before dying counts as healthy again.
+const HEALTHY_AFTER: Duration = Duration::from_secs(5);
+/// How often the launcher looks at its children and the topics.
+const SUPERVISION_PERIOD_NS: u64 = 20_000_000;
+/// How long a child gets to stop after SIGTERM before SIGKILL.
+const STOP_GRACE: Duration = Duration::from_secs(3);
+
+/// Starts the set, runs it as `options.mode` says, stops it and reports.
+pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
+    let config = &options.config;
+    let iox_config = iceoryx2_config(&config.prefix)?;
+    let dead = cleanup_dead_nodes(&iox_config);
+    if dead > 0 {
+        tracing::warn!(dead, "removed what killed processes of an earlier run left");
+    }
+    let config_file = write_effective_config(config)?;
+    let _remove_config = RemoveOnDrop(config_file.clone());
+
+    let bus = Bus::open(&config.prefix, "launcher")?;
+    let mut status = bus.subscriber::<SimStatus>(topic::SIM_STATUS)?;
+    let mut obstacles = bus.subscriber::<TrackedObstacles>(topic::OBSTACLES)?;
+
+    let config_arg = config_file.display().to_string();
+    let mut children: Vec<Supervised> = options
+        .companions
+        .iter()
+        .map(|(name, args)| (name.clone(), args.clone()))
+        // Downstream first, so every listener exists before the first scan.
+        .chain(Service::ALL.iter().rev().map(|s| {
+            (
+                s.name().to_string(),
+                vec!["service".into(), s.name().into(), "--config".into(), config_arg.clone()],
+            )
+        }))
+        .map(|(name, args)| Supervised {
+            name,
+            args,
+            child: None,
+            deaths_in_a_row: 0,
+            restart_at: None,
+            started_at: Instant::now(),
+        })
+        .collect();
+    for child in &mut children {
+        child.spawn(&options.executable)?;
+    }
+    tracing::info!(processes = children.len(), driver = ?config.lidar.driver, "service set started");
+
+    let mut waiter = Waiter::new()?;
+    let mut ticker = Ticker::new(SUPERVISION_PERIOD_NS)?;
+    waiter.watch(&ticker, 1)?;
+    let started = Instant::now();
+    let limit = match options.mode {
+        RunMode::Episode {
+            duration_s: Some(d),
+        } => Some(Duration::from_nanos(s_to_ns(d))),
+        _ => None,
+    };
+    let backoff_min = Duration::from_millis(config.launcher.restart_backoff_min_ms);
+    let backoff_max = Duration::from_millis(config.launcher.restart_backoff_max_ms);
+    let mut summary = RunSummary {
+        driver: format!("{:?}", config.lidar.driver).to_lowercase(),
+        ..RunSummary::default()
+    };
+    let mut track_ids = BTreeSet::new();
+    let mut moving_ids = BTreeSet::new();
+    let mut last_status: Option<SimStatus> = None;
+
+    let ended_by = loop {
+        match waiter.next()? {
+            Wake::Terminate => break "signal".to_string(),
+            Wake::Ready(_) => {
+                let _ = ticker.take();
+            }
+        }
+        while let Some(s) = status.receive()? {
+            last_status = Some(*s.message());
+        }
+        while let Some(list) = obstacles.receive()? {
+            summary.obstacle_lists += 1;
+            let mut any_moving = false;
+            for track in list.message().tracks() {
+                track_ids.insert(track.id);
+                if track.is_moving() {
+                    moving_ids.insert(track.id);
+                    any_moving = true;
+                }
+            }
+            summary.lists_with_moving_tracks += u64::from(any_moving);
+        }
+        if matches!(options.mode, RunMode::Episode { .. })
+            && last_status.is_some_and(|s| s.done != 0)
+        {
+            break match config.lidar.driver {
+                DriverKind::Sim if last_status.is_some_and(|s| s.goal_reached != 0) => "goal".to_string(),
+                DriverKind::Sim => "time limit".to_string(),
+                DriverKind::Replay => "end of the recording".to_string(),
+            };
+        }
+        if limit.is_some_and(|l| started.elapsed() >= l) {
+            break "duration".to_string();
+        }
+        supervise(&mut children, &options.executable, backoff_min, backoff_max, &mut summary)?;
+    };
+
+    stop_all(&mut children);
+    drop(status);
+    drop(obstacles);
+    drop(bus);
+    cleanup_dead_nodes(&iox_config);
+
+    summary.wall_time_s = started.elapsed().as_secs_f64();
+    summary.ended_by = ended_by;
+    summary.sim = match config.lidar.driver {
+        DriverKind::Sim => last_status.as_ref().map(SimOutcome::from_status),
+        DriverKind::Replay => None,
+    };
+    summary.tracks = track_ids.len() as u64;
+    summary.moving_tracks = moving_ids.len() as u64;
+    Ok(summary)
+}
+
+/// Restarts children that died, with backoff.
+fn supervise(
+    children: &mut [Supervised],
+    executable: &Path,
+    backoff_min: Duration,
+    backoff_max: Duration,
+    summary: &mut RunSummary,
+) -> Result<(), LaunchError> {
+    for child in children.iter_mut() {
+        if let Some(process) = child.child.as_mut()
+            && let Ok(Some(exit)) = process.try_wait()
+        {
+            child.child = None;
+            if child.started_at.elapsed() > HEALTHY_AFTER {
+                child.deaths_in_a_row = 0;
+            }
+            child.deaths_in_a_row += 1;
+            let delay = backoff(child.deaths_in_a_row, backoff_min, backoff_max);
+            tracing::warn!(
+                service = %child.name,
+                %exit,
+                restart_in_ms = delay.as_millis() as u64,
+                "service died; the others hold the robot meanwhile"
+            );
+            child.restart_at = Some(Instant::now() + delay);
+        }
+        if child.child.is_none() && child.restart_at.is_some_and(|t| Instant::now() >= t) {
+            child.spawn(executable)?;
+            *summary.restarts.entry(child.name.clone()).or_insert(0) += 1;
+            tracing::info!(service = %child.name, "service restarted");
+        }
+    }
+    Ok(())
+}
+
+/// SIGTERM to every child (the stages first, companions last), then
+/// SIGKILL to whatever has not exited within the grace period.
+fn stop_all(children: &mut [Supervised]) {
+    // Stages were started after the companions: stop them first, so the
+    // monitor sees the set wind down.
+    for child in children.iter().rev() {
+        if let Some(pid) = child.pid() {
+            let _ = kill(pid, Signal::SIGTERM);
+        }
+    }
+    let deadline = Instant::now() + STOP_GRACE;
+    for child in children.iter_mut().rev() {
+        let Some(process) = child.child.as_mut() else {
+            continue;
+        };
+        loop {
+            match process.try_wait() {
+                Ok(Some(_)) | Err(_) => break,
+                Ok(None) if Instant::now() >= deadline => {
+                    tracing::warn!(service = %child.name, "did not stop in time: killed");
+                    let _ = process.kill();
+                    let _ = process.wait();
+                    break;
+                }
+                Ok(None) => std::thread::sleep(Duration::from_millis(10)),
+            }
+        }
+        child.child = None;
+    }
+}
+
+fn write_effective_config(config: &ServiceConfig) -> Result<PathBuf, LaunchError> {
+    let path = std::env::temp_dir().join(format!(
+        "dodger-{}-{}.toml",
+        crate::runtime::ipc::file_prefix(&config.prefix),
+        std::process::id()
+    ));
+    let error = |reason: String| LaunchError::ConfigFile {
+        path: path.display().to_string(),
+        reason,
+    };
+    let text = toml::to_string(config).map_err(|e| error(e.to_string()))?;
+    std::fs::write(&path, text).map_err(|e| error(e.to_string()))?;
+    Ok(path)
+}
+
+struct RemoveOnDrop(PathBuf);
+
+impl Drop for RemoveOnDrop {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_backoff_doubles_up_to_its_bound() {
+        let (min, max) = (Duration::from_millis(100), Duration::from_millis(2000));
+        assert_eq!(backoff(1, min, max), Duration::from_millis(100));
+        assert_eq!(backoff(2, min, max), Duration::from_millis(200));
+        assert_eq!(backoff(5, min, max), Duration::from_millis(1600));
+        assert_eq!(backoff(6, min, max), Duration::from_millis(2000));
+        assert_eq!(backoff(60, min, max), Duration::from_millis(2000));
+    }
+}

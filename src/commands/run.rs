@@ -1,0 +1,152 @@
+//! `dodger run` and `dodger up`: the whole service set as separate
+//! processes, started, supervised and stopped by the launcher.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use monitor::{Measure, Report, report_file};
+use services::config::{ServiceConfig, load};
+use services::launcher::{LaunchOptions, RunMode, RunSummary, launch};
+use services::runtime::{logging, waiter};
+
+use crate::cli::{DriverArg, RunArgs, SetArgs};
+
+/// Runs one episode and prints its outcome and latencies.
+pub fn run(args: &RunArgs) -> Result<()> {
+    let mode = RunMode::Episode {
+        duration_s: args.duration,
+    };
+    let (summary, report) = start(&args.set, mode)?;
+    print_summary(&summary, report.as_ref());
+    if let Some(path) = &args.summary_json {
+        let json = serde_json::json!({ "run": summary, "latency": report });
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// Runs the set until SIGINT or SIGTERM.
+pub fn up(args: &SetArgs) -> Result<()> {
+    let (summary, report) = start(args, RunMode::UntilSignal)?;
+    print_summary(&summary, report.as_ref());
+    Ok(())
+}
+
+/// The configuration `args` ask for.
+pub fn set_config(args: &SetArgs) -> Result<ServiceConfig> {
+    let mut settings = args.settings.clone();
+    let quote = |p: &PathBuf| format!("{:?}", p.display().to_string());
+    if let Some(scenario) = &args.scenario {
+        settings.push(format!("lidar.scenario={}", quote(scenario)));
+    }
+    match args.driver {
+        Some(DriverArg::Sim) => settings.push("lidar.driver=\"sim\"".into()),
+        Some(DriverArg::Replay) => {
+            settings.push("lidar.driver=\"replay\"".into());
+            settings.push("actuator.backend=\"none\"".into());
+        }
+        None => {}
+    }
+    if let Some(log) = &args.log {
+        settings.push(format!("lidar.log={}", quote(log)));
+    }
+    if let Some(speed) = args.speed {
+        settings.push(format!("lidar.speed={speed}"));
+    }
+    if let Some(prefix) = &args.prefix {
+        settings.push(format!("prefix={prefix:?}"));
+    }
+    Ok(load(args.config.as_deref(), &settings)?)
+}
+
+fn start(args: &SetArgs, mode: RunMode) -> Result<(RunSummary, Option<Report>)> {
+    waiter::block_termination_signals()?;
+    let _log = logging::init(super::log_level());
+    let config = set_config(args)?;
+    let executable = std::env::current_exe().context("cannot find the dodger executable")?;
+    // The monitor writes its report here; the summary reads it at the end.
+    let report_dir = match &config.monitor.report_dir {
+        Some(dir) => dir.clone(),
+        None => std::env::temp_dir().join(format!("dodger-report-{}", std::process::id())),
+    };
+    let mut companions = Vec::new();
+    if config.launcher.monitor && !args.no_monitor {
+        companions.push((
+            "monitor".to_string(),
+            vec![
+                "service".into(),
+                "monitor".into(),
+                "--set".into(),
+                format!("monitor.report_dir={:?}", report_dir.display().to_string()),
+            ],
+        ));
+    }
+    // The monitor reads the same configuration file as the stages.
+    let options = LaunchOptions {
+        config,
+        executable,
+        mode,
+        companions,
+    };
+    let summary = launch(&options)?;
+    let report = Report::read(&report_file(&report_dir)).ok();
+    if options.config.monitor.report_dir.is_none() {
+        let _ = std::fs::remove_dir_all(&report_dir);
+    }
+    Ok((summary, report))
+}
+
+fn print_summary(summary: &RunSummary, report: Option<&Report>) {
+    println!(
+        "dodger run: {} driver, ended by {} after {:.1} s",
+        summary.driver, summary.ended_by, summary.wall_time_s
+    );
+    if let Some(sim) = &summary.sim {
+        match sim.time_to_goal_s {
+            Some(t) => println!("goal                reached after {t:.2} s"),
+            None => println!("goal                not reached ({:.1} s simulated)", sim.sim_time_s),
+        }
+        println!(
+            "collisions          {} ({} while the robot moved)",
+            sim.collisions, sim.robot_fault_collisions
+        );
+        println!(
+            "min clearance       {:.3} m (moving obstacles: {:.3} m)",
+            sim.min_clearance_m, sim.min_moving_clearance_m
+        );
+        println!("time stopped        {:.2} s", sim.stopped_time_s);
+        println!("path length         {:.2} m", sim.path_length_m);
+        println!("scans               {}", sim.scans);
+    }
+    println!(
+        "tracks              {} ({} moving; {} of {} lists had a moving track)",
+        summary.tracks, summary.moving_tracks, summary.lists_with_moving_tracks, summary.obstacle_lists
+    );
+    if !summary.restarts.is_empty() {
+        println!("restarts            {:?}", summary.restarts);
+    }
+    let Some(report) = report else {
+        println!("latency             (no monitor report)");
+        return;
+    };
+    println!("latency (us)        count      p50      p99    p99.9      max");
+    for (name, measure) in [
+        ("lidar->tracker", Measure::HopLatency),
+        ("tracker->fuzzy-controller", Measure::HopLatency),
+        ("fuzzy-controller->actuator", Measure::HopLatency),
+        ("actuator", Measure::SensorToActuator),
+    ] {
+        if let Some(r) = report.row(name, measure) {
+            let label = if measure == Measure::SensorToActuator {
+                "sensor-to-actuator"
+            } else {
+                name
+            };
+            println!(
+                "  {label:<26} {:>7} {:>8.1} {:>8.1} {:>8.1} {:>8.1}",
+                r.count, r.p50_us, r.p99_us, r.p999_us, r.max_us
+            );
+        }
+    }
+}
