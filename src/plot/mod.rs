@@ -1,5 +1,6 @@
 //! Drawing figures to PNG or SVG with plotters, chosen by the file's extension.
 
+pub mod episode;
 pub mod surface;
 
 use std::path::Path;

@@ -27,7 +27,8 @@ pub trait LidarDriver {
     /// polled (a sensor's scan rate, a simulation's physics step).
     fn tick_period_ns(&self) -> u64;
 
-    /// One tick at monotonic `now_ns`: publish what is due into `scans`
+    /// One tick at monotonic `now_ns` (the tick's deadline): publish what is
+    /// due into `scans`
     /// (loan, write in place, send) and anything else the driver carries.
     fn tick(
         &mut self,

@@ -70,8 +70,17 @@ impl LidarDriver for SimDriver {
             self.command = Some(*latest.message());
         }
         let mut outcome = TickOutcome::default();
-        // Catch up with the wall clock: a late tick runs several steps.
+        // Catch up with the wall clock (a late tick runs several steps); a
+        // scan due after a step is taken at that step's time, at most one
+        // physics step before now.
         while start + self.world.time_ns() + self.period_ns <= now_ns {
+            let (left, right) = self.wheels(start + self.world.time_ns());
+            self.world.step(left, right);
+            let world = &self.world;
+            self.wheel_state.publish(|w| {
+                world.write_wheel_state(w);
+                w.stamp_ns = start + world.time_ns();
+            })?;
             if self.world.scan_due() {
                 let origin = start + self.world.time_ns();
                 let world = &mut self.world;
@@ -87,13 +96,6 @@ impl LidarDriver for SimDriver {
                 outcome.truncated_beams += truncated;
                 self.publish_status(start)?;
             }
-            let (left, right) = self.wheels(start + self.world.time_ns());
-            self.world.step(left, right);
-            let world = &self.world;
-            self.wheel_state.publish(|w| {
-                world.write_wheel_state(w);
-                w.stamp_ns = start + world.time_ns();
-            })?;
         }
         Ok(outcome)
     }

@@ -78,6 +78,8 @@ pub struct Qos {
     pub buffer: usize,
     /// Messages a late subscriber receives on connecting.
     pub history: usize,
+    /// Publishers the topic allows.
+    pub publishers: usize,
 }
 
 /// The settings of each of our topics.
@@ -88,16 +90,20 @@ pub fn qos(topic_name: &str) -> Qos {
         topic::ODOM | topic::SIM_WHEEL_STATE => Qos {
             buffer: 16,
             history: 4,
+            publishers: MAX_PUBLISHERS,
         },
-        // The monitor reads timing once per 100 ms from up to five services
-        // at up to 100 Hz each.
+        // The monitor reads timing once per 100 ms from every service, at
+        // up to 200 Hz each; every service publishes it, and each may be
+        // restarting while its dead predecessor is not yet cleaned up.
         topic::TIMING => Qos {
             buffer: 256,
             history: 0,
+            publishers: 2 * 6,
         },
         _ => Qos {
             buffer: 4,
             history: 1,
+            publishers: MAX_PUBLISHERS,
         },
     }
 }
@@ -176,7 +182,7 @@ impl Bus {
             .subscriber_max_buffer_size(q.buffer)
             .history_size(q.history)
             .subscriber_max_borrowed_samples(2)
-            .max_publishers(MAX_PUBLISHERS)
+            .max_publishers(q.publishers)
             .max_subscribers(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
             .open_or_create()
@@ -188,7 +194,7 @@ impl Bus {
             .node
             .service_builder(&name)
             .event()
-            .max_notifiers(MAX_PUBLISHERS + 2)
+            .max_notifiers(q.publishers + 2)
             .max_listeners(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
             .open_or_create()

@@ -141,15 +141,17 @@ impl Drop for LogGuard {
     }
 }
 
-fn write_records(receiver: Receiver<Record>, stop: Arc<AtomicBool>, start_ns: u64) {
+fn write_records(receiver: Receiver<Record>, stop: Arc<AtomicBool>) {
     let stderr = std::io::stderr();
     loop {
         match receiver.recv_timeout(Duration::from_millis(50)) {
             Ok(record) => {
                 let mut out = stderr.lock();
-                let t = record.time_ns.saturating_sub(start_ns) as f64 * 1e-9;
+                // Monotonic seconds: the same clock in every process of the
+                // set, so their lines interleave in order.
+                let t = record.time_ns as f64 * 1e-9;
                 let text = String::from_utf8_lossy(&record.text[..usize::from(record.len)]);
-                let _ = writeln!(out, "[{t:10.6}] {:>5} {text}", record.level);
+                let _ = writeln!(out, "[{t:12.6}] {:>5} {text}", record.level);
             }
             Err(_) if stop.load(Ordering::Relaxed) && receiver.is_empty() => return,
             Err(_) => {}
@@ -172,10 +174,9 @@ pub fn init(max_level: Level) -> Option<LogGuard> {
     let stop = Arc::new(AtomicBool::new(false));
     let writer = {
         let stop = Arc::clone(&stop);
-        let start_ns = monotonic_ns();
         std::thread::Builder::new()
             .name("log-writer".into())
-            .spawn(move || write_records(receiver, stop, start_ns))
+            .spawn(move || write_records(receiver, stop))
             .ok()?
     };
     Some(LogGuard {

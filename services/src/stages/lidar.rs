@@ -46,7 +46,9 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
                 };
                 rt.stats.missed_ticks(missed);
                 let cycle = rt.stats.begin(deadline);
-                let outcome = driver.tick(monotonic_ns(), &mut scans)?;
+                // The tick's own deadline, not the wake-up time: the sim's
+                // clock then follows the ticks exactly, whatever the jitter.
+                let outcome = driver.tick(deadline, &mut scans)?;
                 rt.stats.truncated(outcome.truncated_beams);
                 if outcome.finished && !finished {
                     finished = true;
