@@ -48,9 +48,28 @@ fn round_trip<T: Message>(node: &Node<ipc::Service>, topic: &str, sent: T) {
     assert!(subscriber.receive().expect("receive").is_none());
 }
 
+/// Removes the test's iceoryx2 files when dropped (also on failure).
+struct Cleanup(String);
+
+impl Drop for Cleanup {
+    fn drop(&mut self) {
+        for entry in std::fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
+            if entry.file_name().to_string_lossy().starts_with(&self.0) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+}
+
 #[test]
 fn every_message_type_round_trips_through_iceoryx2() {
+    // Its own file prefix, so the test touches nothing else's shared memory.
+    let prefix = format!("ipctypes{}_", std::process::id());
+    let _cleanup = Cleanup(prefix.clone());
+    let mut config = Config::default();
+    config.global.prefix = FileName::new(prefix.as_bytes()).expect("valid prefix");
     let node = NodeBuilder::new()
+        .config(&config)
         .create::<ipc::Service>()
         .expect("node created");
 

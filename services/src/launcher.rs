@@ -21,7 +21,9 @@ use serde::Serialize;
 
 use crate::config::{DriverKind, Service, ServiceConfig};
 use crate::runtime::clock::s_to_ns;
-use crate::runtime::ipc::{Bus, BusError, cleanup_dead_nodes, iceoryx2_config};
+use crate::runtime::ipc::{
+    Bus, BusError, cleanup_dead_nodes, iceoryx2_config, remove_global_segment_if_unused,
+};
 use crate::runtime::ticker::{Ticker, TickerError};
 use crate::runtime::waiter::{Wake, Waiter, WaiterError};
 
@@ -78,7 +80,8 @@ pub struct LaunchOptions {
     /// How long to run.
     pub mode: RunMode,
     /// Extra processes to start with the set (name, arguments after the
-    /// executable), e.g. the monitor; they are stopped last.
+    /// executable, to which `--config <the effective configuration>` is
+    /// added), e.g. the monitor; they are stopped last.
     pub companions: Vec<(String, Vec<String>)>,
 }
 
@@ -101,6 +104,9 @@ pub struct RunSummary {
     pub moving_tracks: u64,
     /// Lists with at least one moving track.
     pub lists_with_moving_tracks: u64,
+    /// Moving tracks in the busiest list of each second of sensor time
+    /// since the first list (for a replay: seconds into the recording).
+    pub moving_tracks_by_second: Vec<u32>,
     /// Service restarts, by service.
     pub restarts: BTreeMap<String, u32>,
 }
@@ -219,7 +225,11 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
     let mut children: Vec<Supervised> = options
         .companions
         .iter()
-        .map(|(name, args)| (name.clone(), args.clone()))
+        .map(|(name, args)| {
+            let mut args = args.clone();
+            args.extend(["--config".to_string(), config_arg.clone()]);
+            (name.clone(), args)
+        })
         // Downstream first, so every listener exists before the first scan.
         .chain(Service::ALL.iter().rev().map(|s| {
             (
@@ -260,6 +270,7 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
     let mut track_ids = BTreeSet::new();
     let mut moving_ids = BTreeSet::new();
     let mut last_status: Option<SimStatus> = None;
+    let mut first_list_ns: Option<u64> = None;
 
     let ended_by = loop {
         match waiter.next()? {
@@ -272,16 +283,27 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
             last_status = Some(*s.message());
         }
         while let Some(list) = obstacles.receive()? {
+            let list = list.message();
             summary.obstacle_lists += 1;
-            let mut any_moving = false;
-            for track in list.message().tracks() {
+            let mut moving = 0;
+            for track in list.tracks() {
                 track_ids.insert(track.id);
                 if track.is_moving() {
                     moving_ids.insert(track.id);
-                    any_moving = true;
+                    moving += 1;
                 }
             }
-            summary.lists_with_moving_tracks += u64::from(any_moving);
+            summary.lists_with_moving_tracks += u64::from(moving > 0);
+            let origin = list.header.origin_scan_time_ns;
+            if origin > 0 {
+                let first = *first_list_ns.get_or_insert(origin);
+                let second = (origin.saturating_sub(first) / 1_000_000_000) as usize;
+                let by_second = &mut summary.moving_tracks_by_second;
+                if by_second.len() <= second {
+                    by_second.resize(second + 1, 0);
+                }
+                by_second[second] = by_second[second].max(moving);
+            }
         }
         if matches!(options.mode, RunMode::Episode { .. })
             && last_status.is_some_and(|s| s.done != 0)
@@ -303,6 +325,7 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
     drop(obstacles);
     drop(bus);
     cleanup_dead_nodes(&iox_config);
+    let _ = remove_global_segment_if_unused(&config.prefix);
 
     summary.wall_time_s = started.elapsed().as_secs_f64();
     summary.ended_by = ended_by;

@@ -143,6 +143,7 @@ impl Bus {
                 name: node_name.to_string(),
                 reason: format!("{e:?}"),
             })?;
+        restrict_global_segment(prefix);
         Ok(Self {
             node,
             prefix: prefix.to_string(),
@@ -304,6 +305,52 @@ pub fn cleanup_dead_nodes(config: &Config) -> usize {
         CallbackProgression::Continue
     });
     dead
+}
+
+/// Where iceoryx2 keeps its shared-memory files.
+const SHM_DIR: &str = "/dev/shm";
+
+/// iceoryx2's node-counter segment of the set: tiny, created world-writable
+/// by design, and left behind when the last process exits.
+pub fn global_segments(prefix: &str) -> Vec<std::path::PathBuf> {
+    let start = format!("{}_", file_prefix(prefix));
+    std::fs::read_dir(SHM_DIR)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|entry| entry.path())
+        .filter(|path| {
+            path.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with(&start) && n.ends_with(".global_mgmt"))
+        })
+        .collect()
+}
+
+/// Makes the set's node-counter segment owner-only (iceoryx2 creates it
+/// readable and writable by everyone), so no other user can touch any of
+/// the set's shared memory.
+pub fn restrict_global_segment(prefix: &str) {
+    use std::os::unix::fs::PermissionsExt;
+    for path in global_segments(prefix) {
+        let _ = std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600));
+    }
+}
+
+/// Removes the set's node-counter segment if no process of the set is
+/// alive any more (it is recreated by the next start), so a stopped set
+/// leaves nothing in `/dev/shm`. Returns whether it removed anything.
+pub fn remove_global_segment_if_unused(prefix: &str) -> Result<bool, BusError> {
+    let config = iceoryx2_config(prefix)?;
+    cleanup_dead_nodes(&config);
+    if live_nodes(&config) > 0 {
+        return Ok(false);
+    }
+    let mut removed = false;
+    for path in global_segments(prefix) {
+        removed |= std::fs::remove_file(&path).is_ok();
+    }
+    Ok(removed)
 }
 
 /// Number of live nodes of the service set (processes attached to it).

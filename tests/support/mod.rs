@@ -1,0 +1,203 @@
+//! Running the real `dodger` binary in tests: each test gets its own
+//! shared-memory prefix, a time bound, and on drop (also when the test
+//! fails) its processes are killed and its `/dev/shm` entries removed.
+
+// Each test binary uses a part of this module.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+/// The `dodger` binary under test.
+pub fn dodger() -> &'static str {
+    env!("CARGO_BIN_EXE_dodger")
+}
+
+/// The workspace root (scenarios are found relative to it).
+pub fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The recorded lidar data: `DODGER_DATA_DIR`, else `../shared/data/lidar`.
+pub fn data_dir() -> Option<PathBuf> {
+    let dir = std::env::var_os("DODGER_DATA_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("../shared/data/lidar"));
+    dir.is_dir().then_some(dir)
+}
+
+/// A unique shared-memory prefix for one test.
+pub fn unique_prefix(test: &str) -> String {
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    let short: String = test.chars().filter(|c| c.is_ascii_alphanumeric()).take(12).collect();
+    format!("t{}{}{}", std::process::id(), NEXT.fetch_add(1, Ordering::Relaxed), short)
+}
+
+/// The `/dev/shm` entries of a prefix.
+pub fn shm_entries(prefix: &str) -> Vec<PathBuf> {
+    let start = format!("{prefix}_");
+    std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with(&start))
+        })
+        .collect()
+}
+
+/// Processes whose command line mentions `needle`.
+pub fn processes_with(needle: &str) -> Vec<i32> {
+    let mut pids = Vec::new();
+    for entry in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        if pid == std::process::id() as i32 {
+            continue;
+        }
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else {
+            continue;
+        };
+        let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+        if cmdline.contains(needle) {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+/// One test's service set (or any `dodger` command using its prefix).
+pub struct TestSet {
+    /// The shared-memory prefix.
+    pub prefix: String,
+    /// A folder for the test's files.
+    pub dir: tempfile::TempDir,
+    child: Option<Child>,
+}
+
+impl TestSet {
+    /// A fresh prefix and folder for test `name`.
+    pub fn new(name: &str) -> Self {
+        Self {
+            prefix: unique_prefix(name),
+            dir: tempfile::tempdir().expect("a temporary folder"),
+            child: None,
+        }
+    }
+
+    /// `dodger <args> --prefix <prefix>` as a command, in the workspace root.
+    pub fn command(&self, args: &[&str]) -> Command {
+        let mut command = Command::new(dodger());
+        command
+            .args(args)
+            .args(["--prefix", &self.prefix])
+            .current_dir(root())
+            .env("DODGER_LOG", "warn")
+            .env_remove("DODGER_CONFIG");
+        command
+    }
+
+    /// Runs `dodger <args>` to completion within `limit`, killing it after.
+    pub fn run(&mut self, args: &[&str], limit: Duration) -> Output {
+        let child = self
+            .command(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("dodger starts");
+        self.child = Some(child);
+        let deadline = Instant::now() + limit;
+        loop {
+            let child = self.child.as_mut().expect("just set");
+            if let Ok(Some(_)) = child.try_wait() {
+                break;
+            }
+            if Instant::now() >= deadline {
+                panic!("dodger {args:?} did not finish within {limit:?}");
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let child = self.child.take().expect("just set");
+        child.wait_with_output().expect("output")
+    }
+
+    /// Starts `dodger <args>` in the background (stopped on drop).
+    pub fn spawn(&mut self, args: &[&str]) {
+        let child = self
+            .command(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("dodger starts");
+        self.child = Some(child);
+    }
+
+    /// The background process's id.
+    pub fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+
+    /// Stops the background process with SIGTERM and waits for it (at most
+    /// `limit`); returns whether it exited by itself.
+    pub fn stop(&mut self, limit: Duration) -> bool {
+        let Some(mut child) = self.child.take() else {
+            return true;
+        };
+        let _ = nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(child.id() as i32),
+            nix::sys::signal::Signal::SIGTERM,
+        );
+        let deadline = Instant::now() + limit;
+        while Instant::now() < deadline {
+            if let Ok(Some(_)) = child.try_wait() {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+        false
+    }
+
+    /// Waits up to `limit` for the set's processes to be gone.
+    pub fn wait_for_no_processes(&self, limit: Duration) -> Vec<i32> {
+        let deadline = Instant::now() + limit;
+        loop {
+            let left = processes_with(&self.prefix);
+            if left.is_empty() || Instant::now() >= deadline {
+                return left;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+impl Drop for TestSet {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        // Children of a killed launcher get SIGTERM from the kernel; make
+        // sure, then clean up what they left.
+        for pid in processes_with(&self.prefix) {
+            let _ = nix::sys::signal::kill(
+                nix::unistd::Pid::from_raw(pid),
+                nix::sys::signal::Signal::SIGKILL,
+            );
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        if let Ok(config) = services::runtime::ipc::iceoryx2_config(&self.prefix) {
+            services::runtime::ipc::cleanup_dead_nodes(&config);
+        }
+        for path in shm_entries(&self.prefix) {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+}
