@@ -25,6 +25,10 @@ pub enum Command {
     Up(SetArgs),
     /// Run one process of the set (the launcher and systemd start these).
     Service(ServiceArgs),
+    /// List the set's topics with their publishers, subscribers and rate.
+    Topics(TopicsArgs),
+    /// Print a topic's messages as JSON lines.
+    Echo(EchoArgs),
     /// Evaluate or draw the fuzzy velocity controller.
     #[command(subcommand)]
     Fuzzy(FuzzyCommand),
@@ -90,6 +94,36 @@ pub struct ServiceArgs {
     /// Override one configuration key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub settings: Vec<String>,
+}
+
+/// `dodger topics`
+#[derive(Debug, Args)]
+pub struct TopicsArgs {
+    /// The set's shared-memory prefix.
+    #[arg(long, default_value = "dodger")]
+    pub prefix: String,
+    /// How long each topic's rate is measured, s.
+    #[arg(long, default_value_t = 1.0)]
+    pub sample: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `dodger echo`
+#[derive(Debug, Args)]
+pub struct EchoArgs {
+    /// scan, odom, obstacles, cmd, actuator, timing or sim/status.
+    pub topic: String,
+    /// Stop after this many messages.
+    #[arg(long)]
+    pub count: Option<u64>,
+    /// Stop after this many seconds.
+    #[arg(long)]
+    pub timeout: Option<f64>,
+    /// The set's shared-memory prefix.
+    #[arg(long, default_value = "dodger")]
+    pub prefix: String,
 }
 
 /// The lidar drivers `--driver` names.

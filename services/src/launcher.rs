@@ -25,7 +25,7 @@ use crate::runtime::ipc::{
     Bus, BusError, cleanup_dead_nodes, iceoryx2_config, remove_global_segment_if_unused,
 };
 use crate::runtime::ticker::{Ticker, TickerError};
-use crate::runtime::waiter::{Wake, Waiter, WaiterError};
+use crate::runtime::waiter::{Waiter, WaiterError, Wake};
 
 /// Why the launcher failed.
 #[derive(Debug, thiserror::Error)]
@@ -234,7 +234,12 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
         .chain(Service::ALL.iter().rev().map(|s| {
             (
                 s.name().to_string(),
-                vec!["service".into(), s.name().into(), "--config".into(), config_arg.clone()],
+                vec![
+                    "service".into(),
+                    s.name().into(),
+                    "--config".into(),
+                    config_arg.clone(),
+                ],
             )
         }))
         .map(|(name, args)| Supervised {
@@ -309,7 +314,9 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
             && last_status.is_some_and(|s| s.done != 0)
         {
             break match config.lidar.driver {
-                DriverKind::Sim if last_status.is_some_and(|s| s.goal_reached != 0) => "goal".to_string(),
+                DriverKind::Sim if last_status.is_some_and(|s| s.goal_reached != 0) => {
+                    "goal".to_string()
+                }
                 DriverKind::Sim => "time limit".to_string(),
                 DriverKind::Replay => "end of the recording".to_string(),
             };
@@ -317,7 +324,13 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
         if limit.is_some_and(|l| started.elapsed() >= l) {
             break "duration".to_string();
         }
-        supervise(&mut children, &options.executable, backoff_min, backoff_max, &mut summary)?;
+        supervise(
+            &mut children,
+            &options.executable,
+            backoff_min,
+            backoff_max,
+            &mut summary,
+        )?;
     };
 
     stop_all(&mut children);

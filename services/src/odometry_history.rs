@@ -30,9 +30,15 @@ impl OdometryHistory {
     /// Adds a sample; one not newer than the newest is ignored (a replayed
     /// or reordered message), as is one with non-finite fields.
     pub fn push(&mut self, sample: &Odometry) {
-        let finite = [sample.x_m, sample.y_m, sample.yaw_rad, sample.v_m_s, sample.omega_rad_s]
-            .iter()
-            .all(|v| v.is_finite());
+        let finite = [
+            sample.x_m,
+            sample.y_m,
+            sample.yaw_rad,
+            sample.v_m_s,
+            sample.omega_rad_s,
+        ]
+        .iter()
+        .all(|v| v.is_finite());
         if !finite || self.newest().is_some_and(|n| sample.stamp_ns <= n.stamp_ns) {
             return;
         }

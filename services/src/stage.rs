@@ -110,7 +110,8 @@ impl StageRuntime {
         self.timing.publish(|message| {
             let header = message.header;
             *message = timing;
-            message.header.origin_scan_seq = header.origin_scan_seq.max(timing.header.origin_scan_seq);
+            message.header.origin_scan_seq =
+                header.origin_scan_seq.max(timing.header.origin_scan_seq);
         })?;
         self.heartbeat.fetch_add(1, Ordering::Relaxed);
         Ok(())

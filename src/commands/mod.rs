@@ -1,6 +1,7 @@
 //! The subcommands of `dodger`, one module each.
 
 mod fuzzy;
+mod inspect;
 mod run;
 mod service;
 mod sim;
@@ -24,6 +25,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Run(args)) => run::run(&args),
         Some(Command::Up(args)) => run::up(&args),
         Some(Command::Service(args)) => service::run(&args),
+        Some(Command::Topics(args)) => inspect::topics(&args),
+        Some(Command::Echo(args)) => inspect::echo(&args),
         Some(Command::Fuzzy(command)) => fuzzy::run(command),
         Some(Command::Sim(command)) => sim::run(command),
     }

@@ -105,7 +105,10 @@ fn print_summary(summary: &RunSummary, report: Option<&Report>) {
     if let Some(sim) = &summary.sim {
         match sim.time_to_goal_s {
             Some(t) => println!("goal                reached after {t:.2} s"),
-            None => println!("goal                not reached ({:.1} s simulated)", sim.sim_time_s),
+            None => println!(
+                "goal                not reached ({:.1} s simulated)",
+                sim.sim_time_s
+            ),
         }
         println!(
             "collisions          {} ({} while the robot moved)",
@@ -121,7 +124,10 @@ fn print_summary(summary: &RunSummary, report: Option<&Report>) {
     }
     println!(
         "tracks              {} ({} moving; {} of {} lists had a moving track)",
-        summary.tracks, summary.moving_tracks, summary.lists_with_moving_tracks, summary.obstacle_lists
+        summary.tracks,
+        summary.moving_tracks,
+        summary.lists_with_moving_tracks,
+        summary.obstacle_lists
     );
     if !summary.restarts.is_empty() {
         println!("restarts            {:?}", summary.restarts);

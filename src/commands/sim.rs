@@ -26,7 +26,8 @@ pub fn run(command: SimCommand) -> Result<()> {
             let mut scenario = Scenario::load(&args.scenario)?;
             apply(&args.controller, &mut scenario.controller)?;
             let base_dir = args.scenario.parent().unwrap_or(Path::new("."));
-            let mut episode = Episode::new(&scenario, policy(args.controller.controller), base_dir)?;
+            let mut episode =
+                Episode::new(&scenario, policy(args.controller.controller), base_dir)?;
             let record = args.timeline.is_some() || args.plot.is_some();
             if record {
                 episode = episode.record_timeline();
@@ -41,7 +42,8 @@ pub fn run(command: SimCommand) -> Result<()> {
                     .with_context(|| format!("cannot write {}", path.display()))?;
             }
             if let (Some(path), Some(timeline)) = (&args.plot, &result.timeline) {
-                let figure = plot::episode::EpisodeFigure::new(&scenario, &world, timeline, &result.outcome);
+                let figure =
+                    plot::episode::EpisodeFigure::new(&scenario, &world, timeline, &result.outcome);
                 plot::render(path, (1400, 800), &figure)?;
             }
             if args.json {
@@ -138,21 +140,33 @@ fn print_outcome(name: &str, o: &EpisodeOutcome) {
         "collisions          {} ({} while the robot moved)",
         o.collisions, o.robot_fault_collisions
     );
-    println!("min clearance       {:.3} m (moving obstacles: {:.3} m)", o.min_clearance_m, o.min_moving_clearance_m);
+    println!(
+        "min clearance       {:.3} m (moving obstacles: {:.3} m)",
+        o.min_clearance_m, o.min_moving_clearance_m
+    );
     println!("time stopped        {:.2} s", o.stopped_time_s);
     println!("path length         {:.2} m", o.path_length_m);
     println!("scans               {}", o.scans);
 }
 
 fn print_summary(s: &BatchSummary) {
-    println!("episodes                     {} with {} obstacles", s.episodes, s.obstacles);
+    println!(
+        "episodes                     {} with {} obstacles",
+        s.episodes, s.obstacles
+    );
     println!("goal rate                    {:.3}", s.goal_rate);
-    println!("robot-fault collision rate   {:.3}", s.robot_fault_collision_rate);
+    println!(
+        "robot-fault collision rate   {:.3}",
+        s.robot_fault_collision_rate
+    );
     println!("collision rate               {:.3}", s.collision_rate);
     match s.mean_time_to_goal_s {
         Some(t) => println!("mean time to goal            {t:.2} s"),
         None => println!("mean time to goal            (no episode reached it)"),
     }
     println!("p5 min clearance             {:.3} m", s.p5_min_clearance_m);
-    println!("throughput                   {:.1} episodes/s, {:.0} sim s per wall s ({} threads)", s.episodes_per_s, s.sim_seconds_per_wall_second, s.threads);
+    println!(
+        "throughput                   {:.1} episodes/s, {:.0} sim s per wall s ({} threads)",
+        s.episodes_per_s, s.sim_seconds_per_wall_second, s.threads
+    );
 }

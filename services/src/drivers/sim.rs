@@ -49,7 +49,9 @@ impl SimDriver {
     /// The wheel speeds the motors run at now.
     fn wheels(&self, now_ns: u64) -> (f64, f64) {
         match &self.command {
-            Some(c) if now_ns.saturating_sub(c.stamp_ns) <= MOTOR_TIMEOUT_NS => (c.left_m_s, c.right_m_s),
+            Some(c) if now_ns.saturating_sub(c.stamp_ns) <= MOTOR_TIMEOUT_NS => {
+                (c.left_m_s, c.right_m_s)
+            }
             _ => (0.0, 0.0),
         }
     }

@@ -57,6 +57,39 @@ fn termination_signals() -> SigSet {
     set
 }
 
+/// A non-blocking check for SIGINT/SIGTERM, for loops that poll rather than
+/// wait (the signals must have been blocked first).
+pub struct Termination {
+    signals: SignalFd,
+    requested: bool,
+}
+
+impl Termination {
+    /// Starts watching the termination signals.
+    pub fn new() -> Result<Self, WaiterError> {
+        let signals = SignalFd::with_flags(
+            &termination_signals(),
+            SfdFlags::SFD_NONBLOCK | SfdFlags::SFD_CLOEXEC,
+        )
+        .map_err(|source| WaiterError::System {
+            what: "signalfd",
+            source,
+        })?;
+        Ok(Self {
+            signals,
+            requested: false,
+        })
+    }
+
+    /// Whether SIGINT or SIGTERM has arrived.
+    pub fn requested(&mut self) -> bool {
+        if !self.requested && matches!(self.signals.read_signal(), Ok(Some(_))) {
+            self.requested = true;
+        }
+        self.requested
+    }
+}
+
 /// What woke the waiter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Wake {

@@ -11,7 +11,9 @@
 //! with non-finite or over-limit wheel speeds is refused the same way.
 
 use controller::odometry::OdometryIntegrator;
-use ipc_types::{ActuatorState, CommandStatus, Odometry, StopReason, VelocityCommand, WheelSpeeds, topic};
+use ipc_types::{
+    ActuatorState, CommandStatus, Odometry, StopReason, VelocityCommand, WheelSpeeds, topic,
+};
 
 use crate::LogDrops;
 use crate::config::{BackendKind, Service, ServiceConfig};
@@ -196,7 +198,10 @@ impl Watchdog {
         };
         let step = self.max_accel_m_s2 * dt_s;
         let ramp = |from: f64, to: f64| from + (to - from).clamp(-step, step);
-        self.applied = (ramp(self.applied.0, target.0), ramp(self.applied.1, target.1));
+        self.applied = (
+            ramp(self.applied.0, target.0),
+            ramp(self.applied.1, target.1),
+        );
         self.applied
     }
 
@@ -264,7 +269,10 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
                 };
                 let cycle = rt.stats.begin(latest.message().header.publish_time_ns);
                 if !watchdog.command(latest.message()) {
-                    tracing::warn!(seq = latest.message().header.seq, "refused a command with invalid wheel speeds");
+                    tracing::warn!(
+                        seq = latest.message().header.seq,
+                        "refused a command with invalid wheel speeds"
+                    );
                 }
                 (cycle, latest.latency_ns())
             }

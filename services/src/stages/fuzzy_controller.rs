@@ -51,7 +51,11 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
         }
         DriverKind::Replay => (
             config.controller.clone(),
-            config.path.iter().map(|p| Point2::new(p[0], p[1])).collect(),
+            config
+                .path
+                .iter()
+                .map(|p| Point2::new(p[0], p[1]))
+                .collect(),
             Path::new(".").to_path_buf(),
         ),
     };
@@ -76,8 +80,8 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
                     // The robot at the scan's time: the list's geometry is
                     // tied to it, and it keeps replayed data (whose clock
                     // may run ahead of this one) consistent.
-                    let state = history
-                        .state_at(message.header.origin_scan_time_ns, odometry_gap_ns);
+                    let state =
+                        history.state_at(message.header.origin_scan_time_ns, odometry_gap_ns);
                     commands.publish(|out| match &state {
                         Some(state) => controller.step(message, state, out),
                         None => hold(out, message, CommandStatus::StaleOdometry),

@@ -5,9 +5,9 @@ use ipc_types::{LaserScan, topic};
 
 use crate::LogDrops;
 use crate::config::{DriverKind, Service, ServiceConfig};
+use crate::drivers::LidarDriver;
 use crate::drivers::replay::ReplayDriver;
 use crate::drivers::sim::SimDriver;
-use crate::drivers::LidarDriver;
 use crate::runtime::clock::monotonic_ns;
 use crate::runtime::ticker::Ticker;
 use crate::runtime::waiter::Wake;
@@ -27,7 +27,11 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
             Box::new(SimDriver::new(&scenario, &rt.bus)?)
         }
         DriverKind::Replay => {
-            let path = config.lidar.log.as_deref().unwrap_or(std::path::Path::new(""));
+            let path = config
+                .lidar
+                .log
+                .as_deref()
+                .unwrap_or(std::path::Path::new(""));
             Box::new(ReplayDriver::new(path, config.lidar.speed, &rt.bus)?)
         }
     };

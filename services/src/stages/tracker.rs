@@ -7,6 +7,7 @@
 use controller::tracking::Tracker;
 use ipc_types::{LaserScan, Odometry, PerceptionStatus, TrackedObstacles, topic};
 
+use super::robot_params;
 use crate::LogDrops;
 use crate::config::{Service, ServiceConfig};
 use crate::odometry_history::OdometryHistory;
@@ -14,7 +15,6 @@ use crate::runtime::clock::{monotonic_ns, s_to_ns};
 use crate::runtime::ticker::Deadline;
 use crate::runtime::waiter::Wake;
 use crate::stage::{StageError, StageRuntime};
-use super::robot_params;
 
 const SCAN: u64 = 1;
 const DEADLINE: u64 = 2;
@@ -40,9 +40,8 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
     let mut tracker = Tracker::new(config.controller.tracking.clone(), robot);
     let mut history = OdometryHistory::default();
     let odometry_gap_ns = s_to_ns(config.timing.odometry_timeout_ms * 1e-3);
-    let deadline_after = |period_ns: u64| {
-        (period_ns as f64 * config.timing.input_deadline_scans) as u64
-    };
+    let deadline_after =
+        |period_ns: u64| (period_ns as f64 * config.timing.input_deadline_scans) as u64;
     deadline.arm(monotonic_ns() + deadline_after(scan_period_ns))?;
     let mut faults_in_a_row = 0;
 
@@ -85,7 +84,11 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
                     rt.stats.set_input_gaps(scans.gaps() + odometry.gaps());
                     // Time that went backwards leaves the tracker refusing
                     // every scan until it catches up: start afresh instead.
-                    faults_in_a_row = if last_status_fault { faults_in_a_row + 1 } else { 0 };
+                    faults_in_a_row = if last_status_fault {
+                        faults_in_a_row + 1
+                    } else {
+                        0
+                    };
                     if faults_in_a_row >= RESET_AFTER_FAULTS {
                         tracing::warn!("perception faults in a row: tracker reset");
                         tracker.reset();
@@ -111,7 +114,10 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
                     out.status = PerceptionStatus::Stale as u32;
                     out.major.distance_mm = 1000.0;
                 })?;
-                tracing::warn!(overdue_ms = deadline_after(scan_period_ns) / 1_000_000, "no scan: perception stale");
+                tracing::warn!(
+                    overdue_ms = deadline_after(scan_period_ns) / 1_000_000,
+                    "no scan: perception stale"
+                );
                 deadline.arm(monotonic_ns() + scan_period_ns)?;
                 rt.finish_cycle(cycle, 0, 0, (0, 0))?;
             }
