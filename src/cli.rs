@@ -29,6 +29,8 @@ pub enum Command {
     Topics(TopicsArgs),
     /// Print a topic's messages as JSON lines.
     Echo(EchoArgs),
+    /// Install the binary, scenarios, configuration and systemd units.
+    Install(InstallArgs),
     /// Evaluate or draw the fuzzy velocity controller.
     #[command(subcommand)]
     Fuzzy(FuzzyCommand),
@@ -124,6 +126,20 @@ pub struct EchoArgs {
     /// The set's shared-memory prefix.
     #[arg(long, default_value = "dodger")]
     pub prefix: String,
+}
+
+/// `dodger install`
+#[derive(Debug, Args)]
+pub struct InstallArgs {
+    /// Installation prefix (`<P>/bin/dodger`, `<P>/share/dodger`).
+    #[arg(long, value_name = "P", default_value = "/usr/local")]
+    pub prefix: PathBuf,
+    /// Folder of the configuration file.
+    #[arg(long, value_name = "D", default_value = "/etc/dodger")]
+    pub config_dir: PathBuf,
+    /// Folder of the systemd units.
+    #[arg(long, value_name = "D", default_value = "/etc/systemd/system")]
+    pub unit_dir: PathBuf,
 }
 
 /// The lidar drivers `--driver` names.

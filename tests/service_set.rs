@@ -18,7 +18,8 @@ fn summary(set: &TestSet, output: &std::process::Output) -> serde_json::Value {
         output.status,
         String::from_utf8_lossy(&output.stderr)
     );
-    let text = std::fs::read_to_string(set.dir.path().join("summary.json")).expect("summary written");
+    let text =
+        std::fs::read_to_string(set.dir.path().join("summary.json")).expect("summary written");
     serde_json::from_str(&text).expect("summary is JSON")
 }
 
@@ -27,20 +28,36 @@ fn the_paper_scenario_through_the_service_set_reaches_the_goal_after_waiting() {
     let mut set = TestSet::new("paper");
     let summary_path = set.dir.path().join("summary.json");
     let output = set.run(
-        &["run", "--summary-json", summary_path.to_str().expect("utf-8 path")],
+        &[
+            "run",
+            "--summary-json",
+            summary_path.to_str().expect("utf-8 path"),
+        ],
         Duration::from_secs(120),
     );
     let summary = summary(&set, &output);
     let sim = &summary["run"]["sim"];
     assert_eq!(sim["goal_reached"], true, "{summary:#}");
     assert_eq!(sim["robot_fault_collisions"], 0, "{summary:#}");
-    assert!(sim["stopped_time_s"].as_f64().expect("a number") > 0.5, "it waited: {summary:#}");
+    assert!(
+        sim["stopped_time_s"].as_f64().expect("a number") > 0.5,
+        "it waited: {summary:#}"
+    );
     assert_eq!(summary["run"]["ended_by"], "goal");
     // The monitor's latency rows reached the summary.
-    let rows = summary["latency"]["rows"].as_array().expect("monitor report rows");
-    assert!(rows.iter().any(|r| r["name"] == "lidar->tracker"), "{summary:#}");
+    let rows = summary["latency"]["rows"]
+        .as_array()
+        .expect("monitor report rows");
+    assert!(
+        rows.iter().any(|r| r["name"] == "lidar->tracker"),
+        "{summary:#}"
+    );
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
-    assert!(shm_entries(&set.prefix).is_empty(), "left: {:?}", shm_entries(&set.prefix));
+    assert!(
+        shm_entries(&set.prefix).is_empty(),
+        "left: {:?}",
+        shm_entries(&set.prefix)
+    );
 }
 
 #[test]
@@ -71,8 +88,14 @@ fn a_replay_of_the_tracking_bag_reports_moving_tracks_while_the_people_walk_by()
         Duration::from_secs(120),
     );
     let summary = summary(&set, &output);
-    assert_eq!(summary["run"]["ended_by"], "end of the recording", "{summary:#}");
-    assert!(summary["run"]["obstacle_lists"].as_u64().expect("a count") > 800, "{summary:#}");
+    assert_eq!(
+        summary["run"]["ended_by"], "end of the recording",
+        "{summary:#}"
+    );
+    assert!(
+        summary["run"]["obstacle_lists"].as_u64().expect("a count") > 800,
+        "{summary:#}"
+    );
     let by_second: Vec<u64> = summary["run"]["moving_tracks_by_second"]
         .as_array()
         .expect("a timeline")
@@ -80,12 +103,21 @@ fn a_replay_of_the_tracking_bag_reports_moving_tracks_while_the_people_walk_by()
         .map(|v| v.as_u64().unwrap_or(0))
         .collect();
     // The annotated people walk by from 18 s to 54 s into the bag.
-    let seconds_with_movers = by_second.iter().skip(18).take(36).filter(|&&n| n > 0).count();
+    let seconds_with_movers = by_second
+        .iter()
+        .skip(18)
+        .take(36)
+        .filter(|&&n| n > 0)
+        .count();
     assert!(
         seconds_with_movers >= 18,
         "moving tracks in only {seconds_with_movers} of the 36 s: {by_second:?}"
     );
-    assert!(shm_entries(&set.prefix).is_empty(), "left: {:?}", shm_entries(&set.prefix));
+    assert!(
+        shm_entries(&set.prefix).is_empty(),
+        "left: {:?}",
+        shm_entries(&set.prefix)
+    );
 }
 
 /// Waits up to `limit` for `condition`, polling.
@@ -104,11 +136,23 @@ fn wait_until(limit: Duration, mut condition: impl FnMut() -> bool) -> bool {
 fn killing_the_fuzzy_controller_stops_the_wheels_within_the_command_timeout() {
     let mut set = TestSet::new("killctl");
     // No restart during the measurement.
-    set.spawn(&["up", "--set", "launcher.restart_backoff_min_ms=10000", "--set", "launcher.restart_backoff_max_ms=10000"]);
+    set.spawn(&[
+        "up",
+        "--set",
+        "launcher.restart_backoff_min_ms=10000",
+        "--set",
+        "launcher.restart_backoff_max_ms=10000",
+    ]);
     let bus = Bus::open(&set.prefix, "test").expect("bus");
-    let mut actuator = bus.subscriber::<ActuatorState>(topic::ACTUATOR).expect("actuator topic");
-    let mut commands = bus.subscriber::<VelocityCommand>(topic::CMD).expect("cmd topic");
-    let mut timing = bus.subscriber::<StageTiming>(topic::TIMING).expect("timing topic");
+    let mut actuator = bus
+        .subscriber::<ActuatorState>(topic::ACTUATOR)
+        .expect("actuator topic");
+    let mut commands = bus
+        .subscriber::<VelocityCommand>(topic::CMD)
+        .expect("cmd topic");
+    let mut timing = bus
+        .subscriber::<StageTiming>(topic::TIMING)
+        .expect("timing topic");
 
     let mut controller_pid = None;
     let mut last_command_ns = 0;
@@ -129,8 +173,11 @@ fn killing_the_fuzzy_controller_stops_the_wheels_within_the_command_timeout() {
     });
     assert!(driving, "the robot never drove");
     let pid = controller_pid.expect("seen");
-    nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid as i32), nix::sys::signal::Signal::SIGKILL)
-        .expect("kill");
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(pid as i32),
+        nix::sys::signal::Signal::SIGKILL,
+    )
+    .expect("kill");
 
     let mut stopped_at = None;
     let stopped = wait_until(Duration::from_secs(2), || {
@@ -152,7 +199,14 @@ fn killing_the_fuzzy_controller_stops_the_wheels_within_the_command_timeout() {
     // safety property of the watchdog, not a speed claim.
     assert!(stop_ms <= 170.0, "{stop_ms} ms");
     drop((actuator, commands, timing, bus));
-    assert!(set.stop(Duration::from_secs(10)), "the launcher did not stop on SIGTERM");
+    assert!(
+        set.stop(Duration::from_secs(10)),
+        "the launcher did not stop on SIGTERM"
+    );
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
-    assert!(shm_entries(&set.prefix).is_empty(), "left: {:?}", shm_entries(&set.prefix));
+    assert!(
+        shm_entries(&set.prefix).is_empty(),
+        "left: {:?}",
+        shm_entries(&set.prefix)
+    );
 }

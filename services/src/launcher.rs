@@ -153,12 +153,23 @@ impl SimOutcome {
     }
 }
 
-/// Makes the calling process receive SIGTERM when its parent dies, and
-/// exits at once if the parent is already gone (the launcher was killed
-/// before this process got here). Services call this first thing.
+/// The environment variable through which a launcher tells its children
+/// its process id.
+pub const LAUNCHER_PID_ENV: &str = "DODGER_LAUNCHER_PID";
+
+/// For a process started by a launcher: receive SIGTERM when the launcher
+/// dies, and exit at once if it is already gone (it was killed before this
+/// process got here). Services call this first thing; under systemd (no
+/// launcher) it does nothing.
 pub fn die_with_parent() {
+    let Some(launcher) = std::env::var(LAUNCHER_PID_ENV)
+        .ok()
+        .and_then(|v| v.parse::<i32>().ok())
+    else {
+        return;
+    };
     let _ = nix::sys::prctl::set_pdeathsig(Some(Signal::SIGTERM));
-    if nix::unistd::getppid() == Pid::from_raw(1) {
+    if nix::unistd::getppid() != Pid::from_raw(launcher) {
         std::process::exit(0);
     }
 }
@@ -177,6 +188,7 @@ impl Supervised {
     fn spawn(&mut self, executable: &Path) -> Result<(), LaunchError> {
         let child = Command::new(executable)
             .args(&self.args)
+            .env(LAUNCHER_PID_ENV, std::process::id().to_string())
             .spawn()
             .map_err(|source| LaunchError::Spawn {
                 name: self.name.clone(),

@@ -15,6 +15,7 @@ use std::sync::atomic::AtomicU64;
 pub mod config;
 pub mod drivers;
 pub mod inspect;
+pub mod install;
 pub mod launcher;
 pub mod odometry_history;
 pub mod replay;

@@ -1,4 +1,4 @@
-//! `dodger topics` and `dodger echo`.
+//! `dodger topics`, `dodger echo` and `dodger install`: tools around a set.
 
 use std::time::Duration;
 
@@ -6,7 +6,7 @@ use anyhow::Result;
 use services::inspect;
 use services::runtime::waiter;
 
-use crate::cli::{EchoArgs, TopicsArgs};
+use crate::cli::{EchoArgs, InstallArgs, TopicsArgs};
 
 /// Lists the set's topics.
 pub fn topics(args: &TopicsArgs) -> Result<()> {
@@ -40,5 +40,20 @@ pub fn echo(args: &EchoArgs) -> Result<()> {
     let limit = args.timeout.map(|s| Duration::from_secs_f64(s.max(0.0)));
     let mut out = std::io::stdout().lock();
     inspect::echo(&args.prefix, &args.topic, args.count, limit, &mut out)?;
+    Ok(())
+}
+
+/// Installs the set as system services.
+pub fn install(args: &InstallArgs) -> Result<()> {
+    let options = services::install::InstallOptions {
+        executable: std::env::current_exe()?,
+        prefix: args.prefix.clone(),
+        config_dir: args.config_dir.clone(),
+        unit_dir: args.unit_dir.clone(),
+    };
+    for path in services::install::install(&options)? {
+        println!("wrote {}", path.display());
+    }
+    println!("then: systemctl daemon-reload && systemctl enable --now dodger.target");
     Ok(())
 }

@@ -27,6 +27,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Service(args)) => service::run(&args),
         Some(Command::Topics(args)) => inspect::topics(&args),
         Some(Command::Echo(args)) => inspect::echo(&args),
+        Some(Command::Install(args)) => inspect::install(&args),
         Some(Command::Fuzzy(command)) => fuzzy::run(command),
         Some(Command::Sim(command)) => sim::run(command),
     }

@@ -31,8 +31,17 @@ pub fn data_dir() -> Option<PathBuf> {
 /// A unique shared-memory prefix for one test.
 pub fn unique_prefix(test: &str) -> String {
     static NEXT: AtomicU32 = AtomicU32::new(0);
-    let short: String = test.chars().filter(|c| c.is_ascii_alphanumeric()).take(12).collect();
-    format!("t{}{}{}", std::process::id(), NEXT.fetch_add(1, Ordering::Relaxed), short)
+    let short: String = test
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .take(12)
+        .collect();
+    format!(
+        "t{}{}{}",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::Relaxed),
+        short
+    )
 }
 
 /// The `/dev/shm` entries of a prefix.
