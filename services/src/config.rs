@@ -29,6 +29,10 @@ pub const DEFAULT_CONFIG_PATHS: [&str; 2] = ["dodger.toml", "/etc/dodger/dodger.
 /// Prefix of the environment variables that override the file.
 pub const ENV_PREFIX: &str = "DODGER_";
 
+/// `DODGER_*` variables that are not configuration keys: the file to read,
+/// the recorded data, the log level, the launcher's process id.
+const RESERVED_ENV: [&str; 4] = ["CONFIG", "DATA_DIR", "LOG", "LAUNCHER_PID"];
+
 /// The whole service set's configuration.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -505,8 +509,7 @@ impl Layers {
             let Some(rest) = name.strip_prefix(ENV_PREFIX) else {
                 continue;
             };
-            // Variables the launcher and tests use for other things.
-            if rest.is_empty() || rest == "CONFIG" || rest == "DATA_DIR" || rest == "LOG" {
+            if rest.is_empty() || RESERVED_ENV.contains(&rest) {
                 continue;
             }
             let key = rest.to_ascii_lowercase().replace("__", ".");
