@@ -181,10 +181,7 @@ struct SumAggregate;
 impl And for MinAnd {
     #[inline(always)]
     fn and(a: f64, b: f64) -> f64 {
-        // Memberships are never NaN (NaN inputs stop before the rules), so a
-        // plain comparison does, in one instruction, what `f64::min` does
-        // in four.
-        if a < b { a } else { b }
+        a.min(b)
     }
 }
 impl And for ProductAnd {
@@ -196,7 +193,7 @@ impl And for ProductAnd {
 impl Aggregate for MaxAggregate {
     #[inline(always)]
     fn aggregate(acc: f64, strength: f64) -> f64 {
-        if acc > strength { acc } else { strength }
+        acc.max(strength)
     }
 }
 impl Aggregate for SumAggregate {
