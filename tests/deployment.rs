@@ -23,9 +23,17 @@ fn installed_units_pass_systemd_analyze_verify() {
         .arg(&units)
         .output()
         .expect("dodger install runs");
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     assert!(prefix.join("bin/dodger").is_file());
-    assert!(prefix.join("share/dodger/scenarios/paper-crossing.toml").is_file());
+    assert!(
+        prefix
+            .join("share/dodger/scenarios/paper-crossing.toml")
+            .is_file()
+    );
     assert!(dir.path().join("etc/dodger.toml").is_file());
 
     let mut files: Vec<_> = std::fs::read_dir(&units)
@@ -41,7 +49,10 @@ fn installed_units_pass_systemd_analyze_verify() {
         .output()
         .expect("systemd-analyze runs");
     let messages = String::from_utf8_lossy(&verify.stderr);
-    assert!(verify.status.success() && messages.trim().is_empty(), "{messages}");
+    assert!(
+        verify.status.success() && messages.trim().is_empty(),
+        "{messages}"
+    );
     let unit = std::fs::read_to_string(units.join("dodger-actuator.service")).expect("unit");
     assert!(unit.contains("Type=notify") && unit.contains("WatchdogSec="));
     assert!(unit.contains("LimitRTPRIO=") && unit.contains("LimitMEMLOCK="));

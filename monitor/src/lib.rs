@@ -48,7 +48,7 @@ use services::config::ServiceConfig;
 use services::runtime::clock::monotonic_ns;
 use services::runtime::ipc::{Bus, BusError};
 use services::runtime::ticker::{Ticker, TickerError};
-use services::runtime::waiter::{Wake, Waiter, WaiterError};
+use services::runtime::waiter::{Waiter, WaiterError, Wake};
 
 mod prometheus;
 
@@ -153,7 +153,9 @@ pub struct Report {
 impl Report {
     /// The row of `name` measuring `measure`.
     pub fn row(&self, name: &str, measure: Measure) -> Option<&Row> {
-        self.rows.iter().find(|r| r.name == name && r.measure == measure)
+        self.rows
+            .iter()
+            .find(|r| r.name == name && r.measure == measure)
     }
 
     /// Reads a report written by [`Report::write`].
@@ -281,13 +283,16 @@ impl Collector {
         }
         timeline[second] = timeline[second].max(timing.wake_lateness_ns);
 
-        let track = self.services.entry(name.to_string()).or_insert_with(|| ServiceTrack {
-            pid: timing.pid,
-            last_seq: None,
-            base: Counters::default(),
-            latest: *timing,
-            counters: Counters::default(),
-        });
+        let track = self
+            .services
+            .entry(name.to_string())
+            .or_insert_with(|| ServiceTrack {
+                pid: timing.pid,
+                last_seq: None,
+                base: Counters::default(),
+                latest: *timing,
+                counters: Counters::default(),
+            });
         if track.pid != timing.pid {
             // A new process: its counters start again from 0.
             track.base = track.counters.clone();
@@ -379,7 +384,15 @@ pub fn table(report: &Report) -> String {
     }
     out.push_str(&format!(
         "\n{:<18} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
-        "service", "cycles", "overruns", "deadline", "watchdog", "restarts", "truncated", "gaps", "log drop"
+        "service",
+        "cycles",
+        "overruns",
+        "deadline",
+        "watchdog",
+        "restarts",
+        "truncated",
+        "gaps",
+        "log drop"
     ));
     for (name, c) in &report.counters {
         out.push_str(&format!(
@@ -451,8 +464,8 @@ pub fn run(config: &ServiceConfig, _log_drops: LogDrops) -> Result<Report, Monit
         if last_refresh.elapsed() >= Duration::from_secs(1) {
             last_refresh = Instant::now();
             let mut report = collector.report();
-            report.monitor_cpu_percent =
-                100.0 * (process_cpu_s() - cpu_at_start) / started.elapsed().as_secs_f64().max(1e-9);
+            report.monitor_cpu_percent = 100.0 * (process_cpu_s() - cpu_at_start)
+                / started.elapsed().as_secs_f64().max(1e-9);
             if live {
                 if terminal {
                     // Clear the screen and redraw from the top.

@@ -5,22 +5,52 @@ use std::path::{Path, PathBuf};
 
 /// The units, as in `services/systemd/`, written for the default paths.
 const UNITS: [(&str, &str); 6] = [
-    ("dodger-lidar.service", include_str!("../systemd/dodger-lidar.service")),
-    ("dodger-tracker.service", include_str!("../systemd/dodger-tracker.service")),
-    ("dodger-fuzzy-controller.service", include_str!("../systemd/dodger-fuzzy-controller.service")),
-    ("dodger-actuator.service", include_str!("../systemd/dodger-actuator.service")),
-    ("dodger-monitor.service", include_str!("../systemd/dodger-monitor.service")),
+    (
+        "dodger-lidar.service",
+        include_str!("../systemd/dodger-lidar.service"),
+    ),
+    (
+        "dodger-tracker.service",
+        include_str!("../systemd/dodger-tracker.service"),
+    ),
+    (
+        "dodger-fuzzy-controller.service",
+        include_str!("../systemd/dodger-fuzzy-controller.service"),
+    ),
+    (
+        "dodger-actuator.service",
+        include_str!("../systemd/dodger-actuator.service"),
+    ),
+    (
+        "dodger-monitor.service",
+        include_str!("../systemd/dodger-monitor.service"),
+    ),
     ("dodger.target", include_str!("../systemd/dodger.target")),
 ];
 
 /// The example scenarios, installed for the sim driver.
 const SCENARIOS: [(&str, &str); 6] = [
-    ("paper-crossing.toml", include_str!("../../scenarios/paper-crossing.toml")),
+    (
+        "paper-crossing.toml",
+        include_str!("../../scenarios/paper-crossing.toml"),
+    ),
     ("head-on.toml", include_str!("../../scenarios/head-on.toml")),
-    ("overtaken-from-behind.toml", include_str!("../../scenarios/overtaken-from-behind.toml")),
-    ("two-crossing.toml", include_str!("../../scenarios/two-crossing.toml")),
-    ("corridor-5-people.toml", include_str!("../../scenarios/corridor-5-people.toml")),
-    ("plaza-20.toml", include_str!("../../scenarios/plaza-20.toml")),
+    (
+        "overtaken-from-behind.toml",
+        include_str!("../../scenarios/overtaken-from-behind.toml"),
+    ),
+    (
+        "two-crossing.toml",
+        include_str!("../../scenarios/two-crossing.toml"),
+    ),
+    (
+        "corridor-5-people.toml",
+        include_str!("../../scenarios/corridor-5-people.toml"),
+    ),
+    (
+        "plaza-20.toml",
+        include_str!("../../scenarios/plaza-20.toml"),
+    ),
 ];
 
 /// The configuration file installed when none exists.
@@ -91,12 +121,12 @@ pub fn install(options: &InstallOptions) -> Result<Vec<PathBuf>, InstallError> {
     write(&bin, &binary)?;
     {
         use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).map_err(|source| {
-            InstallError {
+        std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).map_err(
+            |source| InstallError {
                 path: bin.display().to_string(),
                 source,
-            }
-        })?;
+            },
+        )?;
     }
     written.push(bin.clone());
     for (name, text) in SCENARIOS {
