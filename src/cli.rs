@@ -25,12 +25,18 @@ pub enum Command {
     Up(SetArgs),
     /// Run one process of the set (the launcher and systemd start these).
     Service(ServiceArgs),
+    /// Watch a running set's latencies live (a table refreshed once a
+    /// second); with --report-dir, write the report and its figures.
+    Monitor(MonitorArgs),
     /// List the set's topics with their publishers, subscribers and rate.
     Topics(TopicsArgs),
     /// Print a topic's messages as JSON lines.
     Echo(EchoArgs),
     /// Install the binary, scenarios, configuration and systemd units.
     Install(InstallArgs),
+    /// Measure the running system: fault injection, latency, jitter.
+    #[command(subcommand)]
+    Bench(BenchCommand),
     /// Evaluate or draw the fuzzy velocity controller.
     #[command(subcommand)]
     Fuzzy(FuzzyCommand),
@@ -98,6 +104,20 @@ pub struct ServiceArgs {
     pub settings: Vec<String>,
 }
 
+/// `dodger monitor`
+#[derive(Debug, Args)]
+pub struct MonitorArgs {
+    /// The set's shared-memory prefix.
+    #[arg(long, default_value = "dodger")]
+    pub prefix: String,
+    /// Write `report.json` (every second and on exit) and the figures here.
+    #[arg(long, value_name = "D")]
+    pub report_dir: Option<PathBuf>,
+    /// Serve the figures in the Prometheus text format on this address.
+    #[arg(long, value_name = "ADDR")]
+    pub prometheus: Option<String>,
+}
+
 /// `dodger topics`
 #[derive(Debug, Args)]
 pub struct TopicsArgs {
@@ -126,6 +146,14 @@ pub struct EchoArgs {
     /// The set's shared-memory prefix.
     #[arg(long, default_value = "dodger")]
     pub prefix: String,
+}
+
+/// `dodger bench ...`
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// The fault-injection table: every service killed and hung while the
+    /// robot drives; time to stopped wheels, recovery.
+    Faults(crate::commands::faults::FaultsArgs),
 }
 
 /// `dodger install`

@@ -23,6 +23,9 @@ pub const SIM_WHEEL_CMD: &str = "sim/wheel_cmd";
 /// [`crate::WheelSpeeds`] the simulated world reports as measured (encoders).
 pub const SIM_WHEEL_STATE: &str = "sim/wheel_state";
 
+/// [`crate::WheelSpeeds`] the simulated motors actually run at (the
+/// actuator's command, or zero once the motors' own watchdog fired).
+pub const SIM_MOTOR: &str = "sim/motor";
 /// [`crate::SimStatus`], published by the simulated world.
 pub const SIM_STATUS: &str = "sim/status";
 

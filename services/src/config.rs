@@ -61,6 +61,8 @@ pub struct ServiceConfig {
     pub launcher: LauncherConfig,
     /// The monitor.
     pub monitor: MonitorConfig,
+    /// Faults injected on purpose, for tests and benchmarks.
+    pub faults: FaultsConfig,
 }
 
 impl Default for ServiceConfig {
@@ -76,6 +78,7 @@ impl Default for ServiceConfig {
             realtime: RealtimeSection::default(),
             launcher: LauncherConfig::default(),
             monitor: MonitorConfig::default(),
+            faults: FaultsConfig::default(),
         }
     }
 }
@@ -271,6 +274,34 @@ impl Default for MonitorConfig {
     }
 }
 
+/// Section `[faults]`: delays injected on purpose, to test that the monitor
+/// attributes them to the right hop. Never set on a robot.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FaultsConfig {
+    /// The lidar sleeps this long after each tick before it works, ms.
+    pub lidar_delay_ms: f64,
+    /// The tracker sleeps this long after waking on a scan before it reads it, ms.
+    pub tracker_delay_ms: f64,
+    /// The fuzzy controller likewise on an obstacle list, ms.
+    pub fuzzy_controller_delay_ms: f64,
+    /// The actuator likewise on a command or a tick, ms.
+    pub actuator_delay_ms: f64,
+}
+
+impl FaultsConfig {
+    /// The delay injected into `service`, if any.
+    pub fn delay(&self, service: Service) -> Option<std::time::Duration> {
+        let ms = match service {
+            Service::Lidar => self.lidar_delay_ms,
+            Service::Tracker => self.tracker_delay_ms,
+            Service::FuzzyController => self.fuzzy_controller_delay_ms,
+            Service::Actuator => self.actuator_delay_ms,
+        };
+        (ms > 0.0).then(|| std::time::Duration::from_secs_f64(ms * 1e-3))
+    }
+}
+
 /// A service of the set, and what it subscribes to and publishes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Service {
@@ -322,7 +353,7 @@ impl Service {
     pub fn subscribes(self, config: &ServiceConfig) -> Vec<&'static str> {
         match self {
             Service::Lidar => match config.lidar.driver {
-                DriverKind::Sim => vec![topic::SIM_WHEEL_CMD],
+                DriverKind::Sim => vec![topic::SIM_WHEEL_CMD, topic::ODOM],
                 DriverKind::Replay => vec![],
             },
             Service::Tracker => vec![topic::SCAN, topic::ODOM],
@@ -338,7 +369,12 @@ impl Service {
     pub fn publishes(self, config: &ServiceConfig) -> Vec<&'static str> {
         match self {
             Service::Lidar => match config.lidar.driver {
-                DriverKind::Sim => vec![topic::SCAN, topic::SIM_WHEEL_STATE, topic::SIM_STATUS],
+                DriverKind::Sim => vec![
+                    topic::SCAN,
+                    topic::SIM_WHEEL_STATE,
+                    topic::SIM_MOTOR,
+                    topic::SIM_STATUS,
+                ],
                 DriverKind::Replay => vec![topic::SCAN, topic::ODOM, topic::SIM_STATUS],
             },
             Service::Tracker => vec![topic::OBSTACLES],
@@ -414,6 +450,17 @@ impl ServiceConfig {
             if let Some(p) = rt.fifo_priority {
                 check_range(&format!("realtime.{name}."), "fifo_priority", p, 1, 99)?;
             }
+        }
+        for (key, ms) in [
+            ("lidar_delay_ms", self.faults.lidar_delay_ms),
+            ("tracker_delay_ms", self.faults.tracker_delay_ms),
+            (
+                "fuzzy_controller_delay_ms",
+                self.faults.fuzzy_controller_delay_ms,
+            ),
+            ("actuator_delay_ms", self.faults.actuator_delay_ms),
+        ] {
+            check_range("faults.", key, ms, 0.0, 1000.0)?;
         }
         if self.launcher.restart_backoff_min_ms > self.launcher.restart_backoff_max_ms {
             return Err(InvalidValue::new(

@@ -44,6 +44,7 @@ pub struct StageRuntime {
     pub stats: CycleStats,
     timing: TopicPublisher<StageTiming>,
     heartbeat: Arc<AtomicU64>,
+    injected_delay: Option<std::time::Duration>,
     watchdog_stop: Arc<AtomicBool>,
     watchdog: Option<std::thread::JoinHandle<()>>,
     log_drops: Option<Arc<AtomicU64>>,
@@ -87,10 +88,20 @@ impl StageRuntime {
             stats: CycleStats::new(service.id(), period_ns),
             timing,
             heartbeat,
+            injected_delay: config.faults.delay(service),
             watchdog_stop,
             watchdog,
             log_drops,
         })
+    }
+
+    /// Sleeps for the delay `[faults]` injects into this service, if any: a
+    /// test's way to make one stage slow on purpose. Called right after a
+    /// wake-up, before the input is read.
+    pub fn injected_delay(&self) {
+        if let Some(delay) = self.injected_delay {
+            std::thread::sleep(delay);
+        }
     }
 
     /// Ends `cycle`, publishes its timing message and feeds the watchdog.

@@ -1,5 +1,6 @@
 //! The subcommands of `dodger`, one module each.
 
+pub mod faults;
 mod fuzzy;
 mod inspect;
 mod run;
@@ -25,9 +26,11 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Run(args)) => run::run(&args),
         Some(Command::Up(args)) => run::up(&args),
         Some(Command::Service(args)) => service::run(&args),
+        Some(Command::Monitor(args)) => service::monitor(&args),
         Some(Command::Topics(args)) => inspect::topics(&args),
         Some(Command::Echo(args)) => inspect::echo(&args),
         Some(Command::Install(args)) => inspect::install(&args),
+        Some(Command::Bench(crate::cli::BenchCommand::Faults(args))) => faults::run(&args),
         Some(Command::Fuzzy(command)) => fuzzy::run(command),
         Some(Command::Sim(command)) => sim::run(command),
     }

@@ -6,7 +6,7 @@ use services::config::{Service, load};
 use services::launcher::die_with_parent;
 use services::runtime::{logging, waiter};
 
-use crate::cli::ServiceArgs;
+use crate::cli::{MonitorArgs, ServiceArgs};
 
 /// Runs the named process until SIGINT or SIGTERM.
 pub fn run(args: &ServiceArgs) -> Result<()> {
@@ -16,7 +16,10 @@ pub fn run(args: &ServiceArgs) -> Result<()> {
     let config = load(args.config.as_deref(), &args.settings)?;
     let drops = log.as_ref().map(logging::LogGuard::dropped_counter);
     if args.name == "monitor" {
-        monitor::run(&config, drops)?;
+        let report = monitor::run(&config, drops)?;
+        if let Some(dir) = &config.monitor.report_dir {
+            draw_report(&report, dir)?;
+        }
         return Ok(());
     }
     let Some(service) = Service::from_name(&args.name) else {
@@ -26,5 +29,40 @@ pub fn run(args: &ServiceArgs) -> Result<()> {
         );
     };
     services::run_service(service, &config, drops)?;
+    Ok(())
+}
+
+/// Draws the report's figures into `dir`: `latency.svg`, `lateness.svg`.
+pub fn draw_report(report: &monitor::Report, dir: &std::path::Path) -> Result<()> {
+    use crate::plot::{self, report::LatencyFigure, report::LatenessFigure};
+    plot::render(
+        &dir.join("latency.svg"),
+        (1000, 650),
+        &LatencyFigure::new(report),
+    )?;
+    plot::render(
+        &dir.join("lateness.svg"),
+        (1000, 650),
+        &LatenessFigure::new(report),
+    )?;
+    Ok(())
+}
+
+/// `dodger monitor`: the monitor in the foreground, attached to a running set.
+pub fn monitor(args: &MonitorArgs) -> Result<()> {
+    waiter::block_termination_signals()?;
+    let _log = logging::init(super::log_level());
+    let mut config = services::config::ServiceConfig {
+        prefix: args.prefix.clone(),
+        ..Default::default()
+    };
+    config.monitor.live = true;
+    config.monitor.report_dir = args.report_dir.clone();
+    config.monitor.prometheus = args.prometheus.clone();
+    let report = monitor::run(&config, None)?;
+    if let Some(dir) = &args.report_dir {
+        draw_report(&report, dir)?;
+    }
+    println!("{}", monitor::table(&report));
     Ok(())
 }

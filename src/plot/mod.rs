@@ -1,6 +1,7 @@
 //! Drawing figures to PNG or SVG with plotters, chosen by the file's extension.
 
 pub mod episode;
+pub mod report;
 pub mod surface;
 
 use std::path::Path;

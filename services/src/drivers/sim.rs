@@ -8,7 +8,7 @@
 //! wheel commands older than [`MOTOR_TIMEOUT_NS`] count as zero, so a dead
 //! actuator cannot leave the robot running.
 
-use ipc_types::{LaserScan, SimStatus, WheelSpeeds, topic};
+use ipc_types::{LaserScan, Odometry, SimStatus, WheelSpeeds, topic};
 use lidar_driver_sim::{Scenario, World};
 
 use super::{LidarDriver, TickOutcome};
@@ -24,15 +24,32 @@ pub struct SimDriver {
     start_ns: Option<u64>,
     wheel_commands: TopicSubscriber<WheelSpeeds>,
     wheel_state: TopicPublisher<WheelSpeeds>,
+    motor: TopicPublisher<WheelSpeeds>,
     status: TopicPublisher<SimStatus>,
     command: Option<WheelSpeeds>,
     period_ns: u64,
 }
 
 impl SimDriver {
-    /// Builds the world of `scenario` and opens the sim topics.
+    /// Builds the world of `scenario` and opens the sim topics. A restarted
+    /// driver puts the robot where the odometry last saw it (the topic keeps
+    /// a short history), so a lidar restart does not teleport the robot back
+    /// to its start; the obstacles start their paths again.
     pub fn new(scenario: &Scenario, bus: &Bus) -> Result<Self, StageError> {
-        let world = World::new(scenario)
+        let mut scenario = scenario.clone();
+        let mut odometry = bus.subscriber::<Odometry>(topic::ODOM)?;
+        if let Some(last) = odometry.latest()? {
+            let o = last.message();
+            if [o.x_m, o.y_m, o.yaw_rad].iter().all(|v| v.is_finite()) {
+                tracing::info!(
+                    x = o.x_m,
+                    y = o.y_m,
+                    "restarting the world where the robot was"
+                );
+                scenario.robot.start = [o.x_m, o.y_m, o.yaw_rad];
+            }
+        }
+        let world = World::new(&scenario)
             .map_err(|e| controller::config::ConfigError::invalid(&scenario.name, e))?;
         let period_ns = (world.physics_dt_s() * 1e9).round() as u64;
         Ok(Self {
@@ -40,6 +57,7 @@ impl SimDriver {
             start_ns: None,
             wheel_commands: bus.subscriber(topic::SIM_WHEEL_CMD)?,
             wheel_state: bus.publisher(topic::SIM_WHEEL_STATE)?,
+            motor: bus.publisher(topic::SIM_MOTOR)?,
             status: bus.publisher(topic::SIM_STATUS)?,
             command: None,
             period_ns: period_ns.max(1),
@@ -76,7 +94,13 @@ impl LidarDriver for SimDriver {
         // scan due after a step is taken at that step's time, at most one
         // physics step before now.
         while start + self.world.time_ns() + self.period_ns <= now_ns {
-            let (left, right) = self.wheels(start + self.world.time_ns());
+            let now = start + self.world.time_ns();
+            let (left, right) = self.wheels(now);
+            self.motor.publish(|m| {
+                m.stamp_ns = now;
+                m.left_m_s = left;
+                m.right_m_s = right;
+            })?;
             self.world.step(left, right);
             let world = &self.world;
             self.wheel_state.publish(|w| {

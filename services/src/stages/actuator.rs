@@ -260,7 +260,11 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
     let mut measured = (0.0, 0.0);
 
     loop {
-        let (cycle, input_latency_ns) = match rt.waiter.next()? {
+        let wake = rt.waiter.next()?;
+        if wake != Wake::Terminate {
+            rt.injected_delay();
+        }
+        let (cycle, input_latency_ns) = match wake {
             Wake::Terminate => break,
             Wake::Ready(COMMAND) => {
                 commands.clear_events();

@@ -70,6 +70,7 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
         match rt.waiter.next()? {
             Wake::Terminate => break,
             Wake::Ready(OBSTACLES) => {
+                rt.injected_delay();
                 perception.clear_events();
                 while let Some(list) = perception.receive()? {
                     let cycle = rt.stats.begin(list.message().header.publish_time_ns);

@@ -45,6 +45,7 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
         match rt.waiter.next()? {
             Wake::Terminate => break,
             Wake::Ready(TICK) => {
+                rt.injected_delay();
                 let Some((deadline, missed)) = ticker.take() else {
                     continue;
                 };

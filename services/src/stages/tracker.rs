@@ -49,6 +49,7 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
         match rt.waiter.next()? {
             Wake::Terminate => break,
             Wake::Ready(SCAN) => {
+                rt.injected_delay();
                 scans.clear_events();
                 while let Some(scan) = scans.receive()? {
                     let cycle = rt.stats.begin(scan.message().header.publish_time_ns);

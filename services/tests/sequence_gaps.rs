@@ -1,0 +1,80 @@
+//! Sequence numbers over shared memory: a subscriber counts the messages it
+//! missed (skipped sequence numbers), and a restarted publisher, which starts
+//! again at 0 and so repeats sequence numbers already seen, is not counted
+//! as a gap. Each test has its own prefix and removes its files.
+
+use ipc_types::{LaserScan, topic};
+use services::runtime::ipc::{Bus, cleanup_dead_nodes, file_prefix, iceoryx2_config, qos};
+
+/// A unique prefix; on drop, what the test left in `/dev/shm` is removed.
+struct Prefix(String);
+
+impl Prefix {
+    fn new(test: &str) -> Self {
+        Self(format!("gaps{}{test}", std::process::id()))
+    }
+}
+
+impl Drop for Prefix {
+    fn drop(&mut self) {
+        if let Ok(config) = iceoryx2_config(&self.0) {
+            cleanup_dead_nodes(&config);
+        }
+        let start = format!("{}_", file_prefix(&self.0));
+        for entry in std::fs::read_dir("/dev/shm")
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            if entry.file_name().to_string_lossy().starts_with(&start) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+}
+
+/// Receives everything waiting; returns the sequence numbers received.
+fn drain(subscriber: &mut services::runtime::ipc::TopicSubscriber<LaserScan>) -> Vec<u64> {
+    let mut seqs = Vec::new();
+    while let Some(message) = subscriber.receive().unwrap() {
+        seqs.push(message.message().header.seq);
+    }
+    seqs
+}
+
+#[test]
+fn messages_lost_to_a_full_queue_are_counted_as_gaps() {
+    let prefix = Prefix::new("lost");
+    let bus = Bus::open(&prefix.0, "test").unwrap();
+    let mut subscriber = bus.subscriber::<LaserScan>(topic::SCAN).unwrap();
+    let mut publisher = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
+    publisher.publish(|_| {}).unwrap();
+    assert_eq!(drain(&mut subscriber), [0]);
+    // Ten more while nobody reads: the queue keeps the newest `buffer`.
+    for _ in 0..10 {
+        publisher.publish(|_| {}).unwrap();
+    }
+    let buffer = qos(topic::SCAN).buffer as u64;
+    let received = drain(&mut subscriber);
+    assert_eq!(received, (11 - buffer..11).collect::<Vec<_>>());
+    assert_eq!(subscriber.gaps(), 10 - buffer);
+}
+
+#[test]
+fn a_restarted_publisher_repeating_sequence_numbers_is_not_a_gap() {
+    let prefix = Prefix::new("restart");
+    let bus = Bus::open(&prefix.0, "test").unwrap();
+    let mut subscriber = bus.subscriber::<LaserScan>(topic::SCAN).unwrap();
+    let mut first = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
+    for _ in 0..3 {
+        first.publish(|_| {}).unwrap();
+    }
+    assert_eq!(drain(&mut subscriber), [0, 1, 2]);
+    drop(first);
+    let mut restarted = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
+    for _ in 0..2 {
+        restarted.publish(|_| {}).unwrap();
+    }
+    assert_eq!(drain(&mut subscriber), [0, 1]);
+    assert_eq!(subscriber.gaps(), 0);
+}

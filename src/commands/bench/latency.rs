@@ -1,0 +1,630 @@
+//! `dodger bench latency`: a bare iceoryx2 hop and our service set, in one
+//! run, one after the other, with the same process priorities.
+//!
+//! (a) The bare hop: this process (a thread with the requested scheduling)
+//! loans a sample of the chosen payload, writes the publish time into its
+//! header, sends it and notifies an event service, at `--rate-hz`; a second
+//! process ([`super::peer`], the `dodger` binary itself) sleeps on the
+//! `Listener`, receives and records receive minus publish time. Nothing of
+//! our runtime is involved but the clock and the bench's iceoryx2 prefix.
+//!
+//! (b) Ours: the real set (`services::launcher::launch` with the monitor,
+//! as `dodger run` starts it) on the sim driver for `--samples` scans; the
+//! hop, sensor-to-actuator and cycle rows come from the monitor's report.
+//!
+//! The pipeline's compute time is the tracker's cycle-run p99 plus the fuzzy
+//! controller's: each stage's cycle run is the time from taking its input
+//! off the topic to having published its output (odometry intake, the
+//! algorithm, the loan, the send and the notify), so the two add up to the
+//! sensor-to-actuator time that is not spent in hops, except the lidar's
+//! own share (its wake-up and the ray cast before the scan is published),
+//! which is shown apart.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, anyhow, bail};
+use ipc_types::{LaserScan, Message, VelocityCommand};
+use lidar_driver_sim::Scenario;
+use monitor::{Measure, Report, report_file};
+use serde::Serialize;
+use services::config::Layers;
+use services::launcher::{LaunchOptions, RunMode, RunSummary, launch};
+use services::runtime::clock::monotonic_ns;
+use services::runtime::ipc::{
+    cleanup_dead_nodes, iceoryx2_config, live_nodes, remove_global_segment_if_unused,
+};
+use services::runtime::{logging, waiter};
+
+use super::peer::{self, END_SEQ, PeerReport};
+use super::{
+    ChildGuard, LatencyArgs, Machine, Payload, Percentiles, ThreadSetup, fifo_permitted, ratio,
+    setup_thread, show_ratio,
+};
+
+/// The bench's shared-memory prefix: its own, so a running robot (prefix
+/// `dodger`) is never touched; fixed, so a killed bench's leftovers are
+/// cleaned up by the next one.
+pub const PREFIX: &str = "dodger-bench";
+
+/// Goal: our slowest hop's p99 at most this many times the bare hop's.
+pub const HOP_P99_RATIO_GOAL: f64 = 1.25;
+/// Goal: sensor-to-actuator p99 at most this many bare hops plus the
+/// pipeline's compute time.
+pub const SENSOR_TO_ACTUATOR_HOPS: f64 = 3.0;
+
+/// Our three hops, in pipeline order.
+pub const HOPS: [&str; 3] = [
+    "lidar->tracker",
+    "tracker->fuzzy-controller",
+    "fuzzy-controller->actuator",
+];
+
+/// What the bare hop measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct BareHop {
+    /// Messages sent (the end marker not counted).
+    pub sent: u64,
+    /// The sending thread's scheduling.
+    pub sender: ThreadSetup,
+    /// What the receiving process measured.
+    pub peer: PeerReport,
+}
+
+/// What our set's run measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct OurSet {
+    /// How the run went.
+    pub run: RunSummary,
+    /// The monitor's report.
+    #[serde(skip)]
+    pub report: Report,
+}
+
+/// The figures of one `bench latency` run, as `--json` prints them.
+#[derive(Debug, Clone, Serialize)]
+pub struct LatencyReport {
+    /// The machine.
+    pub machine: Machine,
+    /// The bare hop's payload.
+    pub payload: Payload,
+    /// Its size, bytes.
+    pub payload_bytes: usize,
+    /// The bare hop's message rate, Hz.
+    pub rate_hz: f64,
+    /// The scan rate of our set's run, Hz.
+    pub scan_rate_hz: f64,
+    /// SCHED_FIFO priority asked for.
+    pub fifo_priority: Option<u8>,
+    /// Whether SCHED_FIFO was in effect for the bare sender and peer, and
+    /// permitted for our stages (each applies it itself, warning if refused).
+    pub sched_fifo: bool,
+    /// CPUs the processes were pinned to (empty: all).
+    pub cpus: Vec<usize>,
+    /// Bare hop latency.
+    pub bare_hop: Percentiles,
+    /// Bare hop messages the peer missed.
+    pub bare_hop_missed: u64,
+    /// Our hops' latency, by hop.
+    pub hops: Vec<(String, Percentiles)>,
+    /// Our sensor-to-actuator latency.
+    pub sensor_to_actuator: Percentiles,
+    /// Cycle run time of each stage.
+    pub cycle_run: Vec<(String, Percentiles)>,
+    /// Wake-up lateness of each stage.
+    pub wake_lateness: Vec<(String, Percentiles)>,
+    /// p99 of the bare hop, µs.
+    pub bare_hop_p99_us: f64,
+    /// Our slowest hop (by p99).
+    pub worst_hop: String,
+    /// Its p99, µs.
+    pub worst_hop_p99_us: f64,
+    /// `worst_hop_p99_us / bare_hop_p99_us`.
+    pub hop_p99_ratio: Option<f64>,
+    /// Each hop's p99 over the bare hop's.
+    pub hop_p50_ratio: Option<f64>,
+    /// Sensor-to-actuator p99, µs.
+    pub sensor_to_actuator_p99_us: f64,
+    /// Tracker cycle-run p99 plus fuzzy-controller cycle-run p99, µs.
+    pub pipeline_compute_p99_us: f64,
+    /// Three bare-hop p99s plus the pipeline's compute p99, µs.
+    pub sensor_to_actuator_budget_us: f64,
+    /// `sensor_to_actuator_p99_us / sensor_to_actuator_budget_us`.
+    pub sensor_to_actuator_budget_ratio: Option<f64>,
+    /// Whether our slowest hop's p99 is within 1.25x the bare hop's.
+    pub hop_goal_met: bool,
+    /// Whether sensor-to-actuator p99 is within its budget.
+    pub sensor_to_actuator_goal_met: bool,
+    /// The monitor's CPU use, percent of one core.
+    pub monitor_cpu_percent: f64,
+    /// Timing messages the monitor did not receive (summed over services).
+    pub monitor_timing_messages_missed: u64,
+    /// How our set's run ended, and how long it took.
+    pub run: RunSummary,
+}
+
+/// Runs both measurements and prints them.
+pub fn run(args: &LatencyArgs) -> Result<()> {
+    if args.samples == 0 {
+        bail!("--samples must be at least 1");
+    }
+    if !(args.rate_hz > 0.0 && args.rate_hz <= 100_000.0) {
+        bail!("--rate-hz must be above 0 and at most 100000");
+    }
+    let machine = Machine::here();
+    let sched_fifo = match args.fifo_priority {
+        Some(p) if fifo_permitted(p) => true,
+        Some(p) => {
+            eprintln!(
+                "dodger bench: SCHED_FIFO {p} is not permitted here: both measurements run on \
+                 the normal scheduler"
+            );
+            false
+        }
+        None => false,
+    };
+    let fifo = args.fifo_priority.filter(|_| sched_fifo);
+    let iox = iceoryx2_config(PREFIX)?;
+    cleanup_dead_nodes(&iox);
+    if live_nodes(&iox) > 0 {
+        bail!("another `dodger bench latency` is running (prefix `{PREFIX}` has live nodes)");
+    }
+
+    if !args.json {
+        eprintln!(
+            "bare hop: {} messages of {} B at {} Hz ...",
+            args.samples,
+            args.payload.size_bytes(),
+            args.rate_hz
+        );
+    }
+    let bare = bare_hop(args, fifo)?;
+    cleanup_dead_nodes(&iox);
+
+    let scenario = Scenario::load(&args.scenario)?;
+    if !args.json {
+        eprintln!(
+            "our set: {} scans of {} at {} Hz ...",
+            args.samples, scenario.name, scenario.lidar.rate_hz
+        );
+    }
+    let scan_rate_hz = scenario.lidar.rate_hz;
+    let ours = our_set(args, fifo, scenario)?;
+    let _ = remove_global_segment_if_unused(PREFIX);
+
+    let report = assemble(args, machine, sched_fifo, scan_rate_hz, &bare, &ours);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_table(&report);
+    }
+    Ok(())
+}
+
+/// (a): the bare hop, sender here, receiver in a peer process.
+fn bare_hop(args: &LatencyArgs, fifo: Option<u8>) -> Result<BareHop> {
+    let service = format!("{PREFIX}/bare-hop-{}", std::process::id());
+    let mut command = Command::new(std::env::current_exe().context("cannot find dodger")?);
+    command
+        .args(["bench", "peer", "--prefix", PREFIX, "--service", &service])
+        .args(["--payload", args.payload.name()])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    if let Some(p) = fifo {
+        command.args(["--fifo-priority", &p.to_string()]);
+    }
+    if !args.cpus.is_empty() {
+        command.args(["--cpus", &join(&args.cpus)]);
+    }
+    let peer_process = ChildGuard::spawn("the bare-hop peer", &mut command)?;
+    let period_ns = (1e9 / args.rate_hz).round() as u64;
+    let (samples, payload, cpus) = (args.samples, args.payload, args.cpus.clone());
+    // The sender runs on its own thread so its scheduling never reaches
+    // the processes this one starts later (children inherit the policy).
+    let sender = std::thread::Builder::new()
+        .name("bare-hop-sender".into())
+        .spawn(move || -> Result<(u64, ThreadSetup)> {
+            let setup = setup_thread(fifo, &cpus);
+            let sent = match payload {
+                Payload::Scan => send::<LaserScan>(&service, samples, period_ns)?,
+                Payload::Small => send::<VelocityCommand>(&service, samples, period_ns)?,
+            };
+            Ok((sent, setup))
+        })
+        .context("cannot start the sender thread")?;
+    let sent = sender
+        .join()
+        .map_err(|_| anyhow!("the bare-hop sender panicked"));
+    let printed = peer_process.finish(Duration::from_secs(10));
+    let (sent, sender) = sent??;
+    let peer = peer::parse_report(&printed?)?;
+    Ok(BareHop { sent, sender, peer })
+}
+
+/// Sends `samples` messages, one per `period_ns` on absolute deadlines,
+/// then the end message. Returns the messages sent.
+fn send<T: Message>(service: &str, samples: u64, period_ns: u64) -> Result<u64> {
+    let config = iceoryx2_config(PREFIX)?;
+    let node = peer::node(&config, "bench-sender")?;
+    let (data, events) = peer::open_hop::<T>(&node, service)?;
+    let publisher = data
+        .publisher_builder()
+        .max_loaned_samples(2)
+        .create()
+        .map_err(|e| anyhow!("publisher: {e:?}"))?;
+    let notifier = events
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("notifier: {e:?}"))?;
+    use iceoryx2::prelude::PortFactory as _;
+    let give_up = Instant::now() + Duration::from_secs(10);
+    while data.dynamic_config().number_of_subscribers() == 0
+        || events.dynamic_config().number_of_listeners() == 0
+    {
+        if Instant::now() >= give_up {
+            bail!("the bare-hop peer did not connect within 10 s");
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    // The first message a period after the peer connected: it is asleep by then.
+    let start_ns = monotonic_ns();
+    for k in 0..=samples {
+        sleep_until(start_ns + (k + 1) * period_ns);
+        let sample = publisher
+            .loan_uninit()
+            .map_err(|e| anyhow!("loan: {e:?}"))?;
+        let mut sample = sample.write_payload(T::zeroed());
+        let header = sample.payload_mut().header_mut();
+        header.seq = if k == samples { END_SEQ } else { k };
+        header.publish_time_ns = monotonic_ns();
+        sample.send().map_err(|e| anyhow!("send: {e:?}"))?;
+        notifier.notify().map_err(|e| anyhow!("notify: {e:?}"))?;
+    }
+    Ok(samples)
+}
+
+/// Sleeps until `deadline_ns` on `CLOCK_MONOTONIC` (absolute, no drift).
+pub fn sleep_until(deadline_ns: u64) {
+    let at = nix::sys::time::TimeSpec::from_duration(Duration::from_nanos(deadline_ns));
+    while monotonic_ns() < deadline_ns {
+        let _ = nix::time::clock_nanosleep(
+            nix::time::ClockId::CLOCK_MONOTONIC,
+            nix::time::ClockNanosleepFlags::TIMER_ABSTIME,
+            &at,
+        );
+    }
+}
+
+/// (b): our set through the launcher, with the monitor, for `--samples` scans.
+fn our_set(args: &LatencyArgs, fifo: Option<u8>, scenario: Scenario) -> Result<OurSet> {
+    let work = tempdir()?;
+    let scenario_file = work.path.join("scenario.toml");
+    let scenario = patrol(scenario, &args.scenario, args.samples);
+    let sim_s = scenario.duration_s;
+    std::fs::write(&scenario_file, toml::to_string(&scenario)?)
+        .with_context(|| format!("cannot write {}", scenario_file.display()))?;
+    let report_dir = work.path.join("report");
+    let quote = |p: &Path| format!("{:?}", p.display().to_string());
+    let mut settings = vec![
+        format!("prefix={PREFIX:?}"),
+        "lidar.driver=\"sim\"".to_string(),
+        "actuator.backend=\"sim\"".to_string(),
+        format!("lidar.scenario={}", quote(&scenario_file)),
+        "launcher.monitor=true".to_string(),
+        format!("monitor.report_dir={}", quote(&report_dir)),
+    ];
+    for stage in ["lidar", "tracker", "fuzzy_controller", "actuator"] {
+        if let Some(p) = fifo {
+            settings.push(format!("realtime.{stage}.fifo_priority={p}"));
+        }
+        if !args.cpus.is_empty() {
+            settings.push(format!("realtime.{stage}.cpus=[{}]", join(&args.cpus)));
+        }
+    }
+    // Built-in defaults and these flags only: a dodger.toml in the working
+    // directory or /etc (with its own priorities) must not change what is
+    // compared with the bare hop.
+    let config = Layers::new()
+        .flags(settings.iter().map(String::as_str))?
+        .build()?;
+
+    waiter::block_termination_signals()?;
+    let _log = logging::init(super::super::log_level());
+    let options = LaunchOptions {
+        config,
+        executable: std::env::current_exe().context("cannot find dodger")?,
+        // The sim ends the episode after `sim_s`; the limit only guards
+        // against a set that never gets going.
+        mode: RunMode::Episode {
+            duration_s: Some(sim_s + 30.0),
+        },
+        companions: vec![(
+            "monitor".to_string(),
+            vec![
+                "service".into(),
+                "monitor".into(),
+                "--set".into(),
+                format!("monitor.report_dir={}", quote(&report_dir)),
+            ],
+        )],
+    };
+    let run = launch(&options)?;
+    let report = Report::read(&report_file(&report_dir))
+        .context("the monitor wrote no report of our set's run")?;
+    Ok(OurSet { run, report })
+}
+
+/// `scenario` made to run for `scans` scans: its time limit set to that,
+/// and its path driven there and back again and again, so reaching the goal
+/// does not end the run early (the robot keeps meeting the obstacles, so
+/// the stages keep doing their usual work). A relative rule-base path is
+/// made absolute, as the copy lives elsewhere.
+pub fn patrol(mut scenario: Scenario, file: &Path, scans: u64) -> Scenario {
+    let period_s = 1.0 / scenario.lidar.rate_hz;
+    // Scans are taken at t = 0, T, 2T, ...; the run ends when sim time
+    // reaches the limit, after the scan taken at the limit.
+    scenario.duration_s = (scans.saturating_sub(1)) as f64 * period_s + 0.5 * period_s;
+    let start = [scenario.robot.start[0], scenario.robot.start[1]];
+    let outward = scenario.robot.path.clone();
+    let mut back: Vec<[f64; 2]> = outward.iter().rev().skip(1).copied().collect();
+    back.push(start);
+    let leg_m: f64 = std::iter::once(start)
+        .chain(outward.iter().copied())
+        .collect::<Vec<_>>()
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum();
+    // Enough legs to last at full speed; the robot is slower, so it never
+    // runs out of path.
+    let legs = if leg_m > 0.0 {
+        (scenario.duration_s * scenario.robot.max_wheel_speed_m_s / leg_m).ceil() as usize + 1
+    } else {
+        1
+    };
+    let mut path = Vec::new();
+    for leg in 0..legs {
+        path.extend(if leg % 2 == 0 { &outward } else { &back });
+    }
+    scenario.robot.path = path;
+    if let Some(rules) = &scenario.controller.fuzzy.rules
+        && rules.is_relative()
+    {
+        let base = file.parent().unwrap_or(Path::new("."));
+        scenario.controller.fuzzy.rules = Some(base.join(rules));
+    }
+    scenario
+}
+
+fn assemble(
+    args: &LatencyArgs,
+    machine: Machine,
+    sched_fifo: bool,
+    scan_rate_hz: f64,
+    bare: &BareHop,
+    ours: &OurSet,
+) -> LatencyReport {
+    let report = &ours.report;
+    let row = |name: &str, measure| {
+        report
+            .row(name, measure)
+            .map(Percentiles::of_row)
+            .unwrap_or_default()
+    };
+    let hops: Vec<(String, Percentiles)> = HOPS
+        .iter()
+        .map(|h| (h.to_string(), row(h, Measure::HopLatency)))
+        .collect();
+    let stages = ["lidar", "tracker", "fuzzy-controller", "actuator"];
+    let cycle_run = stages
+        .iter()
+        .map(|s| (s.to_string(), row(s, Measure::CycleRun)))
+        .collect();
+    let wake_lateness = stages
+        .iter()
+        .map(|s| (s.to_string(), row(s, Measure::WakeLateness)))
+        .collect();
+    let (worst_hop, worst) = hops
+        .iter()
+        .max_by(|a, b| a.1.p99_us.total_cmp(&b.1.p99_us))
+        .map(|(n, p)| (n.clone(), *p))
+        .unwrap_or_default();
+    let bare_p = bare.peer.latency;
+    let s2a = row("actuator", Measure::SensorToActuator);
+    let compute = row("tracker", Measure::CycleRun).p99_us
+        + row("fuzzy-controller", Measure::CycleRun).p99_us;
+    let budget = budget_us(bare_p.p99_us, compute);
+    let hop_p99_ratio = ratio(worst.p99_us, bare_p.p99_us);
+    let s2a_ratio = ratio(s2a.p99_us, budget);
+    LatencyReport {
+        machine,
+        payload: args.payload,
+        payload_bytes: args.payload.size_bytes(),
+        rate_hz: args.rate_hz,
+        scan_rate_hz,
+        fifo_priority: args.fifo_priority,
+        sched_fifo: sched_fifo && bare.sender.fifo && bare.peer.setup.fifo,
+        cpus: args.cpus.clone(),
+        bare_hop: bare_p,
+        bare_hop_missed: bare.peer.missed + bare.sent.saturating_sub(bare_p.count),
+        hops,
+        sensor_to_actuator: s2a,
+        cycle_run,
+        wake_lateness,
+        bare_hop_p99_us: bare_p.p99_us,
+        worst_hop,
+        worst_hop_p99_us: worst.p99_us,
+        hop_p99_ratio,
+        hop_p50_ratio: ratio(worst.p50_us, bare_p.p50_us),
+        sensor_to_actuator_p99_us: s2a.p99_us,
+        pipeline_compute_p99_us: compute,
+        sensor_to_actuator_budget_us: budget,
+        sensor_to_actuator_budget_ratio: s2a_ratio,
+        hop_goal_met: hop_p99_ratio.is_some_and(|r| r <= HOP_P99_RATIO_GOAL),
+        sensor_to_actuator_goal_met: s2a_ratio.is_some_and(|r| r <= 1.0),
+        monitor_cpu_percent: report.monitor_cpu_percent,
+        monitor_timing_messages_missed: report
+            .counters
+            .values()
+            .map(|c| c.timing_messages_missed)
+            .sum(),
+        run: ours.run.clone(),
+    }
+}
+
+/// The sensor-to-actuator budget: three bare hops plus the compute, µs.
+pub fn budget_us(bare_hop_p99_us: f64, pipeline_compute_p99_us: f64) -> f64 {
+    SENSOR_TO_ACTUATOR_HOPS * bare_hop_p99_us + pipeline_compute_p99_us
+}
+
+fn print_table(r: &LatencyReport) {
+    println!(
+        "dodger bench latency: {} CPUs, kernel {}, load {:.2}; SCHED_FIFO {}; CPUs {}",
+        r.machine.cpus,
+        r.machine.kernel,
+        r.machine.load_average_1min,
+        match (r.sched_fifo, r.fifo_priority) {
+            (true, Some(p)) => format!("{p} in effect"),
+            (false, Some(p)) => format!("{p} asked, not permitted"),
+            _ => "off (normal scheduler)".to_string(),
+        },
+        if r.cpus.is_empty() {
+            "all".to_string()
+        } else {
+            join(&r.cpus)
+        }
+    );
+    println!(
+        "bare hop: {} messages of {} B ({}) at {} Hz; our set: {} scans at {} Hz, ended by {}",
+        r.bare_hop.count,
+        r.payload_bytes,
+        r.payload.name(),
+        r.rate_hz,
+        r.run.sim.as_ref().map_or(0, |s| s.scans),
+        r.scan_rate_hz,
+        r.run.ended_by
+    );
+    println!(
+        "{:<34} {:>7} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8}",
+        "latency (us)", "count", "p50", "p99", "p99.9", "max", "p50/bare", "p99/bare"
+    );
+    let line = |label: &str, p: &Percentiles, vs_bare: bool| {
+        let (r50, r99) = if vs_bare {
+            (
+                show_ratio(ratio(p.p50_us, r.bare_hop.p50_us)),
+                show_ratio(ratio(p.p99_us, r.bare_hop.p99_us)),
+            )
+        } else {
+            (String::new(), String::new())
+        };
+        println!(
+            "  {label:<32} {:>7} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {r50:>8} {r99:>8}",
+            p.count, p.p50_us, p.p99_us, p.p999_us, p.max_us
+        );
+    };
+    line("bare iceoryx2 hop", &r.bare_hop, false);
+    for (name, p) in &r.hops {
+        line(name, p, true);
+    }
+    line("sensor-to-actuator", &r.sensor_to_actuator, false);
+    for (name, p) in &r.cycle_run {
+        line(&format!("cycle run: {name}"), p, false);
+    }
+    for (name, p) in &r.wake_lateness {
+        line(&format!("wake-up lateness: {name}"), p, false);
+    }
+    let verdict = |met: bool| if met { "met" } else { "MISSED" };
+    println!(
+        "hop goal: worst hop {} p99 {:.1} us / bare {:.1} us = {} (goal <= {HOP_P99_RATIO_GOAL}x): {}",
+        r.worst_hop,
+        r.worst_hop_p99_us,
+        r.bare_hop_p99_us,
+        show_ratio(r.hop_p99_ratio),
+        verdict(r.hop_goal_met)
+    );
+    println!(
+        "sensor-to-actuator goal: p99 {:.1} us vs 3 x {:.1} + compute {:.1} = {:.1} us ({}): {}",
+        r.sensor_to_actuator_p99_us,
+        r.bare_hop_p99_us,
+        r.pipeline_compute_p99_us,
+        r.sensor_to_actuator_budget_us,
+        show_ratio(r.sensor_to_actuator_budget_ratio),
+        verdict(r.sensor_to_actuator_goal_met)
+    );
+    println!(
+        "monitor: {:.2} % of a CPU, {} timing messages missed",
+        r.monitor_cpu_percent, r.monitor_timing_messages_missed
+    );
+}
+
+fn join(cpus: &[usize]) -> String {
+    cpus.iter()
+        .map(usize::to_string)
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// A private directory removed when dropped.
+struct TempDir {
+    path: PathBuf,
+}
+
+fn tempdir() -> Result<TempDir> {
+    let path = std::env::temp_dir().join(format!("dodger-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&path).with_context(|| format!("cannot create {}", path.display()))?;
+    Ok(TempDir { path })
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.path);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario() -> Scenario {
+        Scenario::parse(
+            r#"
+name = "t"
+duration_s = 60.0
+physics_dt_s = 0.005
+seed = 1
+[robot]
+start = [0.0, 0.0, 0.0]
+radius_m = 0.2
+wheel_base_m = 0.3
+max_wheel_speed_m_s = 1.0
+max_accel_m_s2 = 1.0
+path = [[6.0, 0.0]]
+[lidar]
+beams = 360
+fov_deg = 360.0
+range_min_m = 0.05
+range_max_m = 8.0
+rate_hz = 20.0
+noise_std_m = 0.01
+"#,
+            "test",
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_patrol_runs_for_the_scans_asked_and_goes_there_and_back() {
+        let s = patrol(scenario(), Path::new("scenarios/x.toml"), 1000);
+        // Scans at 0, 50 ms, ..., 49.95 s: 1000 of them, the run ends at 49.975 s.
+        assert!((s.duration_s - 49.975).abs() < 1e-9, "{}", s.duration_s);
+        assert_eq!(&s.robot.path[..3], &[[6.0, 0.0], [0.0, 0.0], [6.0, 0.0]]);
+        // 50 s at 1 m/s over 6 m legs: at least 9 legs.
+        assert!(s.robot.path.len() >= 9, "{}", s.robot.path.len());
+    }
+
+    #[test]
+    fn the_budget_is_three_bare_hops_plus_the_compute() {
+        assert_eq!(budget_us(20.0, 35.0), 95.0);
+    }
+}

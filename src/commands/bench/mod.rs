@@ -1,0 +1,461 @@
+//! `dodger bench`: how our runtime compares with bare baselines measured in
+//! the same run.
+//!
+//! - [`latency`]: a bare iceoryx2 hop between two processes (publish,
+//!   notify, an event-driven wake-up; [`peer`] is the receiving process)
+//!   against our services' hops and sensor-to-actuator latency, from the
+//!   monitor's report of the real set;
+//! - [`jitter`]: our fixed-rate loop (the `Ticker` on the `Waiter`, as the
+//!   stages use them) against `cyclictest`, or a bare `clock_nanosleep`
+//!   loop when cyclictest is not installed.
+//!
+//! Both print a table, or one JSON object with `--json`.
+
+mod jitter;
+mod latency;
+mod peer;
+
+use std::os::fd::AsFd as _;
+use std::path::PathBuf;
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand, ValueEnum};
+use hdrhistogram::Histogram;
+use nix::sched::{CpuSet, sched_setaffinity};
+use nix::unistd::Pid;
+use serde::{Deserialize, Serialize};
+use thread_priority::{
+    RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
+    set_thread_priority_and_policy, thread_native_id,
+};
+
+/// `dodger bench ...`
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// A bare iceoryx2 hop against our services' hops and
+    /// sensor-to-actuator latency, measured in one run.
+    Latency(LatencyArgs),
+    /// Our fixed-rate loop's wake-up lateness against cyclictest (or a bare
+    /// clock_nanosleep loop), measured in one run.
+    Jitter(JitterArgs),
+    /// The receiving process of the bare hop (started by `bench latency`).
+    #[command(hide = true)]
+    Peer(PeerArgs),
+}
+
+/// The payload of the bare hop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Payload {
+    /// `LaserScan`, the scan topic's message (about 8 KB).
+    Scan,
+    /// `VelocityCommand`, the command topic's message (about 300 B).
+    Small,
+}
+
+impl Payload {
+    /// The message's size, bytes.
+    pub fn size_bytes(self) -> usize {
+        match self {
+            Payload::Scan => std::mem::size_of::<ipc_types::LaserScan>(),
+            Payload::Small => std::mem::size_of::<ipc_types::VelocityCommand>(),
+        }
+    }
+
+    /// The name `--payload` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Payload::Scan => "scan",
+            Payload::Small => "small",
+        }
+    }
+}
+
+/// `dodger bench latency`
+#[derive(Debug, Clone, Args)]
+pub struct LatencyArgs {
+    /// Messages of the bare hop, and scans of our set's run.
+    #[arg(long, default_value_t = 1000)]
+    pub samples: u64,
+    /// The bare hop's message.
+    #[arg(long, value_enum, default_value_t = Payload::Scan)]
+    pub payload: Payload,
+    /// Rate of the bare hop's messages, Hz (default: our lidar's 20 Hz, so
+    /// both sleep as long between messages and pay the same wake-up).
+    #[arg(long, default_value_t = 20.0)]
+    pub rate_hz: f64,
+    /// SCHED_FIFO priority for the bare hop's two processes and our four
+    /// stages (the monitor stays on the normal scheduler); none: normal
+    /// scheduler everywhere.
+    #[arg(long, value_name = "P")]
+    pub fifo_priority: Option<u8>,
+    /// Pin the bare hop's processes and our stages to these CPUs
+    /// (comma-separated); none: every CPU.
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub cpus: Vec<usize>,
+    /// The sim driver's scenario; the bench runs it for `--samples` scans,
+    /// driving its path back and forth so the goal never ends the run early.
+    #[arg(long, value_name = "F", default_value = "scenarios/paper-crossing.toml")]
+    pub scenario: PathBuf,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `dodger bench jitter`
+#[derive(Debug, Clone, Args)]
+pub struct JitterArgs {
+    /// Loop rate, Hz (cyclictest's interval is its period in whole µs).
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate_hz: f64,
+    /// Seconds each of the two loops runs (in alternating rounds).
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Number of rounds the time is split into; the two loops alternate
+    /// (ABBA...), so a change in the machine's load hits both alike.
+    #[arg(long, default_value_t = 4)]
+    pub rounds: u32,
+    /// Load every core with `stress-ng --cpu N` during both measurements.
+    #[arg(long)]
+    pub load: bool,
+    /// SCHED_FIFO priority of both loops (0: the normal scheduler); falls
+    /// back to the normal scheduler if SCHED_FIFO is not permitted.
+    #[arg(long, default_value_t = 90)]
+    pub priority: u8,
+    /// Use the bare clock_nanosleep loop as the baseline even if cyclictest
+    /// is installed.
+    #[arg(long)]
+    pub no_cyclictest: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `dodger bench peer` (hidden): receives the bare hop's messages and prints
+/// their latency as one JSON line.
+#[derive(Debug, Clone, Args)]
+pub struct PeerArgs {
+    /// The iceoryx2 prefix of the bench.
+    #[arg(long)]
+    pub prefix: String,
+    /// The service name of the hop.
+    #[arg(long)]
+    pub service: String,
+    /// The message.
+    #[arg(long, value_enum)]
+    pub payload: Payload,
+    /// SCHED_FIFO priority.
+    #[arg(long)]
+    pub fifo_priority: Option<u8>,
+    /// CPUs to run on.
+    #[arg(long, value_delimiter = ',')]
+    pub cpus: Vec<usize>,
+    /// Give up after this long without a message, s.
+    #[arg(long, default_value_t = 5.0)]
+    pub idle_timeout_s: f64,
+}
+
+/// Runs the bench subcommand.
+pub fn run(command: BenchCommand) -> Result<()> {
+    match command {
+        BenchCommand::Latency(args) => latency::run(&args),
+        BenchCommand::Jitter(args) => jitter::run(&args),
+        BenchCommand::Peer(args) => peer::run(&args),
+    }
+}
+
+/// Percentiles of one histogram, µs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Percentiles {
+    /// Samples.
+    pub count: u64,
+    /// Median, µs.
+    pub p50_us: f64,
+    /// 99th percentile, µs.
+    pub p99_us: f64,
+    /// 99.9th percentile, µs.
+    pub p999_us: f64,
+    /// Largest, µs.
+    pub max_us: f64,
+}
+
+impl Percentiles {
+    /// Of a histogram of nanoseconds.
+    pub fn of_ns(h: &Histogram<u64>) -> Self {
+        let us = |ns: u64| ns as f64 / 1000.0;
+        if h.is_empty() {
+            return Self::default();
+        }
+        Self {
+            count: h.len(),
+            p50_us: us(h.value_at_quantile(0.5)),
+            p99_us: us(h.value_at_quantile(0.99)),
+            p999_us: us(h.value_at_quantile(0.999)),
+            max_us: us(h.max()),
+        }
+    }
+
+    /// Of a monitor report's row.
+    pub fn of_row(row: &monitor::Row) -> Self {
+        Self {
+            count: row.count,
+            p50_us: row.p50_us,
+            p99_us: row.p99_us,
+            p999_us: row.p999_us,
+            max_us: row.max_us,
+        }
+    }
+}
+
+/// A histogram of nanoseconds from 1 ns to a minute at three significant
+/// digits (the monitor's bounds).
+pub fn histogram_ns() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("the bounds are valid constants")
+}
+
+/// Records `ns` in a [`histogram_ns`], clamped into its range.
+pub fn record_ns(h: &mut Histogram<u64>, ns: u64) {
+    let _ = h.record(ns.clamp(1, 60_000_000_000));
+}
+
+/// `ours / baseline`, when the baseline is above zero.
+pub fn ratio(ours: f64, baseline: f64) -> Option<f64> {
+    (baseline > 0.0 && ours.is_finite()).then(|| ours / baseline)
+}
+
+/// Formats an optional ratio for a table.
+pub fn show_ratio(r: Option<f64>) -> String {
+    r.map_or_else(|| "-".to_string(), |r| format!("{r:.2}x"))
+}
+
+/// What the real-time setup of the calling thread achieved.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ThreadSetup {
+    /// SCHED_FIFO is in effect.
+    pub fifo: bool,
+    /// The affinity was set.
+    pub pinned: bool,
+    /// What was refused.
+    pub warnings: Vec<String>,
+}
+
+/// Puts the calling thread on SCHED_FIFO `priority` (if given) and on
+/// `cpus` (if any), reporting what the system refused. The bare baselines
+/// use this instead of our runtime's `realtime::apply`, which they measure
+/// against.
+pub fn setup_thread(priority: Option<u8>, cpus: &[usize]) -> ThreadSetup {
+    let mut setup = ThreadSetup::default();
+    if let Some(priority) = priority {
+        let result = ThreadPriorityValue::try_from(priority)
+            .map_err(|e| e.to_string())
+            .and_then(|value| {
+                set_thread_priority_and_policy(
+                    thread_native_id(),
+                    ThreadPriority::Crossplatform(value),
+                    ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+                )
+                .map_err(|e| format!("{e:?}"))
+            });
+        match result {
+            Ok(()) => setup.fifo = true,
+            Err(e) => setup
+                .warnings
+                .push(format!("SCHED_FIFO {priority} not permitted: {e}")),
+        }
+    }
+    if !cpus.is_empty() {
+        let mut set = CpuSet::new();
+        match cpus
+            .iter()
+            .try_for_each(|&cpu| set.set(cpu))
+            .and_then(|()| sched_setaffinity(Pid::from_raw(0), &set))
+        {
+            Ok(()) => setup.pinned = true,
+            Err(e) => setup
+                .warnings
+                .push(format!("CPU affinity {cpus:?} not set: {e}")),
+        }
+    }
+    setup
+}
+
+/// Whether SCHED_FIFO `priority` is permitted here (tried on a throwaway
+/// thread, so the caller's scheduling is untouched).
+pub fn fifo_permitted(priority: u8) -> bool {
+    std::thread::spawn(move || setup_thread(Some(priority), &[]).fifo)
+        .join()
+        .unwrap_or(false)
+}
+
+/// The machine the figures come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Machine {
+    /// CPUs this process may use.
+    pub cpus: usize,
+    /// `uname -r`.
+    pub kernel: String,
+    /// The 1-minute load average at the start.
+    pub load_average_1min: f64,
+}
+
+impl Machine {
+    /// Reads what the kernel tells.
+    pub fn here() -> Self {
+        let read = |path: &str| std::fs::read_to_string(path).unwrap_or_default();
+        Self {
+            cpus: std::thread::available_parallelism().map_or(1, usize::from),
+            kernel: read("/proc/sys/kernel/osrelease").trim().to_string(),
+            load_average_1min: read("/proc/loadavg")
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(f64::NAN),
+        }
+    }
+}
+
+/// A child process that is killed (SIGKILL) and reaped when dropped.
+pub struct ChildGuard {
+    child: Option<Child>,
+    name: String,
+}
+
+impl ChildGuard {
+    /// Starts `command`.
+    pub fn spawn(name: &str, command: &mut Command) -> Result<Self> {
+        let child = command
+            .spawn()
+            .with_context(|| format!("cannot start {name}"))?;
+        Ok(Self {
+            child: Some(child),
+            name: name.to_string(),
+        })
+    }
+
+    /// The process id.
+    pub fn id(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+
+    /// Whether the process has exited.
+    pub fn exited(&mut self) -> bool {
+        self.child
+            .as_mut()
+            .is_none_or(|c| matches!(c.try_wait(), Ok(Some(_)) | Err(_)))
+    }
+
+    /// Waits up to `timeout` for the process to exit by itself, then
+    /// returns what it wrote to its (piped) stdout; kills it on timeout.
+    pub fn finish(mut self, timeout: Duration) -> Result<String> {
+        let deadline = Instant::now() + timeout;
+        while !self.exited() {
+            if Instant::now() >= deadline {
+                bail!("{} did not finish within {timeout:?}", self.name);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let Some(child) = self.child.take() else {
+            bail!("{} is gone", self.name);
+        };
+        let output = child
+            .wait_with_output()
+            .with_context(|| format!("cannot read what {} printed", self.name))?;
+        if !output.status.success() {
+            bail!(
+                "{} failed ({}): {}",
+                self.name,
+                output.status,
+                String::from_utf8_lossy(&output.stderr).trim()
+            );
+        }
+        Ok(String::from_utf8_lossy(&output.stdout).into_owned())
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        if let Some(child) = self.child.as_mut() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// Whether `program` is on the `PATH`.
+pub fn installed(program: &str) -> bool {
+    std::env::var_os("PATH").is_some_and(|paths| {
+        std::env::split_paths(&paths).any(|dir| dir.join(program).is_file())
+    })
+}
+
+/// `scripts/install-bench-tools.sh`, built in so the installed binary can
+/// run it from anywhere.
+const INSTALL_SCRIPT: &str = include_str!("../../../scripts/install-bench-tools.sh");
+
+/// Installs cyclictest and stress-ng with the project's script when running
+/// as root; otherwise says how. Returns whether the script ran successfully.
+pub fn install_tools() -> bool {
+    if !nix::unistd::geteuid().is_root() {
+        eprintln!("dodger bench: run `sudo scripts/install-bench-tools.sh` to install them");
+        return false;
+    }
+    eprintln!("dodger bench: installing rt-tests and stress-ng (scripts/install-bench-tools.sh)");
+    // The script's output goes to stderr so `--json` stays one object.
+    let stderr = || {
+        std::io::stderr()
+            .as_fd()
+            .try_clone_to_owned()
+            .map(std::process::Stdio::from)
+            .unwrap_or_else(|_| std::process::Stdio::null())
+    };
+    Command::new("sh")
+        .args(["-c", INSTALL_SCRIPT, "install-bench-tools.sh"])
+        .stdout(stderr())
+        .stderr(stderr())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_are_ordered_and_in_microseconds() {
+        let mut h = histogram_ns();
+        for k in 1..=10_000u64 {
+            record_ns(&mut h, k * 100);
+        }
+        let p = Percentiles::of_ns(&h);
+        assert_eq!(p.count, 10_000);
+        assert!(p.p50_us <= p.p99_us && p.p99_us <= p.p999_us && p.p999_us <= p.max_us);
+        // 1 ms largest, 3 significant digits.
+        assert!((p.max_us - 1000.0).abs() <= 1.0, "{}", p.max_us);
+        assert!((p.p50_us - 500.0).abs() <= 0.5, "{}", p.p50_us);
+        assert!((p.p99_us - 990.0).abs() <= 1.0, "{}", p.p99_us);
+    }
+
+    #[test]
+    fn an_empty_histogram_gives_zeroes() {
+        assert_eq!(Percentiles::of_ns(&histogram_ns()), Percentiles::default());
+    }
+
+    #[test]
+    fn a_ratio_needs_a_positive_baseline() {
+        assert_eq!(ratio(30.0, 20.0), Some(1.5));
+        assert_eq!(ratio(30.0, 0.0), None);
+        assert_eq!(ratio(f64::NAN, 20.0), None);
+        assert_eq!(show_ratio(Some(1.234)), "1.23x");
+        assert_eq!(show_ratio(None), "-");
+    }
+
+    #[test]
+    fn out_of_range_values_are_clamped_not_lost() {
+        let mut h = histogram_ns();
+        record_ns(&mut h, 0);
+        record_ns(&mut h, u64::MAX);
+        assert_eq!(h.len(), 2);
+    }
+}
