@@ -7,7 +7,8 @@
 //! The watchdog: when the newest command's originating scan is older than
 //! `command_timeout_ms` (a dead or hung upstream stage, a dead lidar, a
 //! stale shared-memory peer), the wheels are set to zero at once, whatever
-//! happened upstream; they move again only on a fresh command. A command
+//! happened upstream; they move again only on a fresh command. A timer armed
+//! at each command's expiry wakes the loop exactly then, not at the next tick. A command
 //! with non-finite or over-limit wheel speeds is refused the same way.
 
 use controller::odometry::OdometryIntegrator;
@@ -19,7 +20,7 @@ use crate::LogDrops;
 use crate::config::{BackendKind, Service, ServiceConfig};
 use crate::runtime::clock::{monotonic_ns, s_to_ns};
 use crate::runtime::ipc::{Bus, TopicPublisher, TopicSubscriber};
-use crate::runtime::ticker::Ticker;
+use crate::runtime::ticker::{Deadline, Ticker};
 use crate::runtime::waiter::Wake;
 use crate::stage::{StageError, StageRuntime};
 
@@ -27,6 +28,7 @@ use super::{robot_params, start_pose};
 
 const COMMAND: u64 = 1;
 const TICK: u64 = 2;
+const TIMEOUT: u64 = 3;
 
 /// Where the wheel speeds go: one implementation per kind of robot base.
 pub trait WheelBackend {
@@ -245,18 +247,19 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
         BackendKind::None => Box::new(NoBackend),
     };
     let mut ticker = Ticker::new(period_ns)?;
+    // Fires exactly when the newest command times out, so the stop does not
+    // wait for the next tick.
+    let mut timeout = Deadline::new()?;
+    let timeout_ns = s_to_ns(config.timing.command_timeout_ms * 1e-3);
     rt.waiter.watch(commands.listener(), COMMAND)?;
     rt.waiter.watch(&ticker, TICK)?;
+    rt.waiter.watch(&timeout, TIMEOUT)?;
 
     let robot = robot_params(config)?;
     let start = start_pose(config)?;
     let mut integrator = OdometryIntegrator::new(start, robot.wheel_base_m);
     let mut last_measured_ns: Option<u64> = None;
-    let mut watchdog = Watchdog::new(
-        s_to_ns(config.timing.command_timeout_ms * 1e-3),
-        robot.max_wheel_speed_m_s,
-        robot.max_accel_m_s2,
-    );
+    let mut watchdog = Watchdog::new(timeout_ns, robot.max_wheel_speed_m_s, robot.max_accel_m_s2);
     let mut measured = (0.0, 0.0);
 
     loop {
@@ -285,6 +288,12 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
                     continue;
                 };
                 rt.stats.missed_ticks(missed);
+                (rt.stats.begin(deadline), 0)
+            }
+            Wake::Ready(TIMEOUT) => {
+                let Some(deadline) = timeout.take() else {
+                    continue;
+                };
                 (rt.stats.begin(deadline), 0)
             }
             Wake::Ready(_) => continue,
