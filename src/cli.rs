@@ -75,6 +75,10 @@ pub struct SetArgs {
     /// Do not start the monitor process.
     #[arg(long)]
     pub no_monitor: bool,
+    /// Write a CSV row per velocity command to this file (flushed every
+    /// second, so even a killed launcher loses at most the last second).
+    #[arg(long, value_name = "F.csv")]
+    pub timeline: Option<PathBuf>,
 }
 
 /// `dodger run`
@@ -154,6 +158,17 @@ pub enum BenchCommand {
     /// The fault-injection table: every service killed and hung while the
     /// robot drives; time to stopped wheels, recovery.
     Faults(crate::commands::faults::FaultsArgs),
+    // -- bench latency / jitter (src/commands/bench/) --
+    /// A bare iceoryx2 hop against our services' hops and sensor-to-actuator
+    /// latency, measured in one run.
+    Latency(crate::commands::bench::LatencyArgs),
+    /// Our fixed-rate loop's wake-up lateness against cyclictest (or a bare
+    /// clock_nanosleep loop), measured in one run.
+    Jitter(crate::commands::bench::JitterArgs),
+    /// The receiving process of `bench latency`'s bare hop.
+    #[command(hide = true)]
+    Peer(crate::commands::bench::PeerArgs),
+    // -- end bench latency / jitter --
 }
 
 /// `dodger install`

@@ -25,7 +25,12 @@ fn wait_driving(prefix: &str, limit: Duration) -> bool {
     let deadline = Instant::now() + limit;
     while Instant::now() < deadline {
         while let Ok(Some(a)) = actuator.receive() {
-            if a.message().applied_left_m_s.abs().max(a.message().applied_right_m_s.abs()) > 0.15 {
+            if a.message()
+                .applied_left_m_s
+                .abs()
+                .max(a.message().applied_right_m_s.abs())
+                > 0.15
+            {
                 return true;
             }
         }
@@ -38,12 +43,24 @@ fn wait_driving(prefix: &str, limit: Duration) -> bool {
 fn every_service_killed_or_hung_stops_the_wheels_in_time_and_the_set_recovers() {
     // The bench starts and cleans up a set of its own per row.
     let output = std::process::Command::new(support::dodger())
-        .args(["bench", "faults", "--trials", "1", "--json", "--scenario", ENDLESS])
+        .args([
+            "bench",
+            "faults",
+            "--trials",
+            "1",
+            "--json",
+            "--scenario",
+            ENDLESS,
+        ])
         .current_dir(support::root())
         .env_remove("DODGER_CONFIG")
         .output()
         .expect("dodger bench faults runs");
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     let rows: serde_json::Value = serde_json::from_slice(&output.stdout).expect("JSON rows");
     let rows = rows.as_array().expect("a list");
     assert_eq!(rows.len(), 8, "4 services x 2 faults: {rows:#?}");
@@ -58,7 +75,10 @@ fn every_service_killed_or_hung_stops_the_wheels_in_time_and_the_set_recovers() 
 fn a_killed_launcher_takes_its_services_down_and_the_next_start_runs_normally() {
     let mut set = TestSet::new("killlauncher");
     set.spawn(&["up", "--no-monitor", "--scenario", ENDLESS]);
-    assert!(wait_driving(&set.prefix, Duration::from_secs(30)), "the robot never drove");
+    assert!(
+        wait_driving(&set.prefix, Duration::from_secs(30)),
+        "the robot never drove"
+    );
     let launcher = set.pid().expect("running");
     nix::sys::signal::kill(
         nix::unistd::Pid::from_raw(launcher as i32),
@@ -71,28 +91,47 @@ fn a_killed_launcher_takes_its_services_down_and_the_next_start_runs_normally() 
 
     // The same prefix again: the next start cleans up and drives.
     set.spawn(&["up", "--no-monitor", "--scenario", ENDLESS]);
-    assert!(wait_driving(&set.prefix, Duration::from_secs(30)), "the second run never drove");
+    assert!(
+        wait_driving(&set.prefix, Duration::from_secs(30)),
+        "the second run never drove"
+    );
     assert!(set.stop(Duration::from_secs(10)));
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
-    assert!(shm_entries(&set.prefix).is_empty(), "left: {:?}", shm_entries(&set.prefix));
+    assert!(
+        shm_entries(&set.prefix).is_empty(),
+        "left: {:?}",
+        shm_entries(&set.prefix)
+    );
 }
 
 #[test]
 fn after_killing_everything_at_once_a_normal_start_works_and_leaves_only_its_own_files() {
     let mut set = TestSet::new("killall");
     set.spawn(&["up", "--no-monitor", "--scenario", ENDLESS]);
-    assert!(wait_driving(&set.prefix, Duration::from_secs(30)), "the robot never drove");
+    assert!(
+        wait_driving(&set.prefix, Duration::from_secs(30)),
+        "the robot never drove"
+    );
     let mut all = processes_with(&set.prefix);
     all.extend(set.pid().map(|p| p as i32));
     for pid in &all {
-        let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(*pid), nix::sys::signal::Signal::SIGKILL);
+        let _ = nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(*pid),
+            nix::sys::signal::Signal::SIGKILL,
+        );
     }
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
     let stale: BTreeSet<PathBuf> = shm_entries(&set.prefix).into_iter().collect();
-    assert!(!stale.is_empty(), "a killed set leaves its shared memory behind");
+    assert!(
+        !stale.is_empty(),
+        "a killed set leaves its shared memory behind"
+    );
 
     set.spawn(&["up", "--no-monitor", "--scenario", ENDLESS]);
-    assert!(wait_driving(&set.prefix, Duration::from_secs(30)), "the restart never drove");
+    assert!(
+        wait_driving(&set.prefix, Duration::from_secs(30)),
+        "the restart never drove"
+    );
     // What the dead processes left was cleaned up at start: their ports'
     // data segments (named by port id, never reused) are gone; only
     // service-wide files recreated under the same name remain.
@@ -101,8 +140,56 @@ fn after_killing_everything_at_once_a_normal_start_works_and_leaves_only_its_own
         .intersection(&now)
         .filter(|p| p.to_string_lossy().ends_with(".data"))
         .collect();
-    assert!(dead_ports_left.is_empty(), "dead ports' segments survived: {dead_ports_left:?}");
+    assert!(
+        dead_ports_left.is_empty(),
+        "dead ports' segments survived: {dead_ports_left:?}"
+    );
     assert!(set.stop(Duration::from_secs(10)));
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
-    assert!(shm_entries(&set.prefix).is_empty(), "left: {:?}", shm_entries(&set.prefix));
+    assert!(
+        shm_entries(&set.prefix).is_empty(),
+        "left: {:?}",
+        shm_entries(&set.prefix)
+    );
+}
+
+#[test]
+fn the_timeline_is_on_disk_after_sigterm_and_after_sigkill() {
+    for signal in [
+        nix::sys::signal::Signal::SIGTERM,
+        nix::sys::signal::Signal::SIGKILL,
+    ] {
+        let mut set = TestSet::new("timeline");
+        let path = set.dir.path().join("timeline.csv");
+        set.spawn(&[
+            "up",
+            "--no-monitor",
+            "--scenario",
+            ENDLESS,
+            "--timeline",
+            path.to_str().expect("utf-8"),
+        ]);
+        assert!(
+            wait_driving(&set.prefix, Duration::from_secs(30)),
+            "the robot never drove"
+        );
+        // Two seconds of driving: at 20 commands per second, some 40 rows.
+        std::thread::sleep(Duration::from_secs(2));
+        let launcher = set.pid().expect("running");
+        nix::sys::signal::kill(nix::unistd::Pid::from_raw(launcher as i32), signal)
+            .expect("signal");
+        assert!(
+            set.wait_for_no_processes(Duration::from_secs(10))
+                .is_empty()
+        );
+        let text = std::fs::read_to_string(&path).expect("the timeline exists");
+        let rows = text.lines().count().saturating_sub(1);
+        // A SIGKILL loses at most the last second (20 rows) of what was sent.
+        assert!(rows >= 20, "{signal:?}: only {rows} rows");
+        assert!(text.starts_with("publish_time_s,"), "{signal:?}: header");
+        assert!(
+            text.lines().skip(1).all(|l| l.split(',').count() == 16),
+            "{signal:?}: whole rows"
+        );
+    }
 }

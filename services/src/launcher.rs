@@ -14,7 +14,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
-use ipc_types::{SimStatus, TrackedObstacles, topic};
+use std::io::Write;
+
+use ipc_types::{SimStatus, TrackedObstacles, VelocityCommand, topic};
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use serde::Serialize;
@@ -55,6 +57,14 @@ pub enum LaunchError {
     /// The supervision tick failed.
     #[error(transparent)]
     Ticker(#[from] TickerError),
+    /// The timeline could not be written.
+    #[error("cannot write the timeline {path}: {reason}")]
+    Timeline {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        reason: String,
+    },
 }
 
 /// How long the set runs.
@@ -79,6 +89,9 @@ pub struct LaunchOptions {
     pub executable: PathBuf,
     /// How long to run.
     pub mode: RunMode,
+    /// Write a CSV row per velocity command here (flushed every second and
+    /// at the end, so a killed launcher loses at most the last second).
+    pub timeline: Option<PathBuf>,
     /// Extra processes to start with the set (name, arguments after the
     /// executable, to which `--config <the effective configuration>` is
     /// added), e.g. the monitor; they are stopped last.
@@ -232,6 +245,10 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
     let bus = Bus::open(&config.prefix, "launcher")?;
     let mut status = bus.subscriber::<SimStatus>(topic::SIM_STATUS)?;
     let mut obstacles = bus.subscriber::<TrackedObstacles>(topic::OBSTACLES)?;
+    let mut timeline = match &options.timeline {
+        Some(path) => Some(Timeline::create(path, bus.subscriber(topic::CMD)?)?),
+        None => None,
+    };
 
     let config_arg = config_file.display().to_string();
     let mut children: Vec<Supervised> = options
@@ -333,6 +350,9 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
                 DriverKind::Replay => "end of the recording".to_string(),
             };
         }
+        if let Some(timeline) = &mut timeline {
+            timeline.record(last_status.as_ref())?;
+        }
         if limit.is_some_and(|l| started.elapsed() >= l) {
             break "duration".to_string();
         }
@@ -346,6 +366,11 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
     };
 
     stop_all(&mut children);
+    if let Some(timeline) = &mut timeline {
+        timeline.record(last_status.as_ref())?;
+        timeline.flush()?;
+    }
+    drop(timeline);
     drop(status);
     drop(obstacles);
     drop(bus);
@@ -426,6 +451,89 @@ fn stop_all(children: &mut [Supervised]) {
             }
         }
         child.child = None;
+    }
+}
+
+/// The run's timeline: one CSV row per velocity command, with the sim's
+/// truth where there is one.
+struct Timeline {
+    path: PathBuf,
+    out: std::io::BufWriter<std::fs::File>,
+    commands: crate::runtime::ipc::TopicSubscriber<VelocityCommand>,
+    last_flush: Instant,
+}
+
+impl Timeline {
+    fn create(
+        path: &Path,
+        commands: crate::runtime::ipc::TopicSubscriber<VelocityCommand>,
+    ) -> Result<Self, LaunchError> {
+        let error = |e: std::io::Error| LaunchError::Timeline {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        };
+        let file = std::fs::File::create(path).map_err(error)?;
+        let mut out = std::io::BufWriter::new(file);
+        writeln!(
+            out,
+            "publish_time_s,origin_scan_seq,status,target,distance_mm,closing_mm_s,\
+             v_fuzzy_m_s,v_cap_m_s,v_cmd_m_s,left_m_s,right_m_s,sim_time_s,x_m,y_m,speed_m_s,collisions"
+        )
+        .map_err(error)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            out,
+            commands,
+            last_flush: Instant::now(),
+        })
+    }
+
+    fn error(&self, e: std::io::Error) -> LaunchError {
+        LaunchError::Timeline {
+            path: self.path.display().to_string(),
+            reason: e.to_string(),
+        }
+    }
+
+    /// Writes the commands received since the last call; flushes once a second.
+    fn record(&mut self, truth: Option<&SimStatus>) -> Result<(), LaunchError> {
+        while let Some(c) = self.commands.receive()? {
+            let c = c.message();
+            let sim = truth.map_or_else(
+                || ",,,,".to_string(),
+                |s| {
+                    format!(
+                        "{},{},{},{},{}",
+                        s.sim_time_s, s.x_m, s.y_m, s.speed_m_s, s.collisions
+                    )
+                },
+            );
+            writeln!(
+                self.out,
+                "{},{},{:?},{:?},{},{},{},{},{},{},{},{sim}",
+                c.header.publish_time_ns as f64 * 1e-9,
+                c.header.origin_scan_seq,
+                c.command_status(),
+                ipc_types::TargetKind::from_code(c.target_kind),
+                c.distance_mm,
+                c.closing_mm_s,
+                c.v_fuzzy_m_s,
+                c.v_cap_m_s,
+                c.v_wmr_m_s,
+                c.left_m_s,
+                c.right_m_s,
+            )
+            .map_err(|e| self.error(e))?;
+        }
+        if self.last_flush.elapsed() >= Duration::from_secs(1) {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<(), LaunchError> {
+        self.last_flush = Instant::now();
+        self.out.flush().map_err(|e| self.error(e))
     }
 }
 

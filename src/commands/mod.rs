@@ -1,5 +1,7 @@
 //! The subcommands of `dodger`, one module each.
 
+// bench latency / jitter
+pub mod bench;
 pub mod faults;
 mod fuzzy;
 mod inspect;
@@ -31,6 +33,10 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Echo(args)) => inspect::echo(&args),
         Some(Command::Install(args)) => inspect::install(&args),
         Some(Command::Bench(crate::cli::BenchCommand::Faults(args))) => faults::run(&args),
+        // bench latency / jitter
+        Some(Command::Bench(crate::cli::BenchCommand::Latency(args))) => bench::latency(&args),
+        Some(Command::Bench(crate::cli::BenchCommand::Jitter(args))) => bench::jitter(&args),
+        Some(Command::Bench(crate::cli::BenchCommand::Peer(args))) => bench::peer(&args),
         Some(Command::Fuzzy(command)) => fuzzy::run(command),
         Some(Command::Sim(command)) => sim::run(command),
     }

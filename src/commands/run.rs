@@ -87,6 +87,7 @@ fn start(args: &SetArgs, mode: RunMode) -> Result<(RunSummary, Option<Report>)> 
         config,
         executable,
         mode,
+        timeline: args.timeline.clone(),
         companions,
     };
     let summary = launch(&options)?;

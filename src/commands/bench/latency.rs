@@ -82,6 +82,16 @@ pub struct OurSet {
     pub report: Report,
 }
 
+/// Percentiles of a named hop or stage.
+#[derive(Debug, Clone, Serialize)]
+pub struct Named {
+    /// The hop or stage.
+    pub name: String,
+    /// Its figures.
+    #[serde(flatten)]
+    pub figures: Percentiles,
+}
+
 /// The figures of one `bench latency` run, as `--json` prints them.
 #[derive(Debug, Clone, Serialize)]
 pub struct LatencyReport {
@@ -107,13 +117,13 @@ pub struct LatencyReport {
     /// Bare hop messages the peer missed.
     pub bare_hop_missed: u64,
     /// Our hops' latency, by hop.
-    pub hops: Vec<(String, Percentiles)>,
+    pub hops: Vec<Named>,
     /// Our sensor-to-actuator latency.
     pub sensor_to_actuator: Percentiles,
     /// Cycle run time of each stage.
-    pub cycle_run: Vec<(String, Percentiles)>,
+    pub cycle_run: Vec<Named>,
     /// Wake-up lateness of each stage.
-    pub wake_lateness: Vec<(String, Percentiles)>,
+    pub wake_lateness: Vec<Named>,
     /// p99 of the bare hop, µs.
     pub bare_hop_p99_us: f64,
     /// Our slowest hop (by p99).
@@ -122,7 +132,7 @@ pub struct LatencyReport {
     pub worst_hop_p99_us: f64,
     /// `worst_hop_p99_us / bare_hop_p99_us`.
     pub hop_p99_ratio: Option<f64>,
-    /// Each hop's p99 over the bare hop's.
+    /// The slowest hop's p50 over the bare hop's p50.
     pub hop_p50_ratio: Option<f64>,
     /// Sensor-to-actuator p99, µs.
     pub sensor_to_actuator_p99_us: f64,
@@ -340,6 +350,7 @@ fn our_set(args: &LatencyArgs, fifo: Option<u8>, scenario: Scenario) -> Result<O
         mode: RunMode::Episode {
             duration_s: Some(sim_s + 30.0),
         },
+        timeline: None,
         companions: vec![(
             "monitor".to_string(),
             vec![
@@ -356,11 +367,15 @@ fn our_set(args: &LatencyArgs, fifo: Option<u8>, scenario: Scenario) -> Result<O
     Ok(OurSet { run, report })
 }
 
+/// How far from the start the patrol's unreachable goal lies, m (each axis).
+const GOAL_AWAY_M: f64 = 1000.0;
+
 /// `scenario` made to run for `scans` scans: its time limit set to that,
-/// and its path driven there and back again and again, so reaching the goal
-/// does not end the run early (the robot keeps meeting the obstacles, so
-/// the stages keep doing their usual work). A relative rule-base path is
-/// made absolute, as the copy lives elsewhere.
+/// and its path driven there and back again and again, more legs than the
+/// robot can drive in that time, then a goal far away, so reaching the
+/// goal does not end the run early (the robot keeps meeting the obstacles,
+/// so the stages keep doing their usual work). A relative rule-base path
+/// is made absolute, as the copy lives elsewhere.
 pub fn patrol(mut scenario: Scenario, file: &Path, scans: u64) -> Scenario {
     let period_s = 1.0 / scenario.lidar.rate_hz;
     // Scans are taken at t = 0, T, 2T, ...; the run ends when sim time
@@ -387,6 +402,9 @@ pub fn patrol(mut scenario: Scenario, file: &Path, scans: u64) -> Scenario {
     for leg in 0..legs {
         path.extend(if leg % 2 == 0 { &outward } else { &back });
     }
+    // The goal is the last waypoint, reached whenever the robot comes near
+    // it: put it where the robot never gets within the run.
+    path.push([start[0] - GOAL_AWAY_M, start[1] - GOAL_AWAY_M]);
     scenario.robot.path = path;
     if let Some(rules) = &scenario.controller.fuzzy.rules
         && rules.is_relative()
@@ -412,23 +430,23 @@ fn assemble(
             .map(Percentiles::of_row)
             .unwrap_or_default()
     };
-    let hops: Vec<(String, Percentiles)> = HOPS
-        .iter()
-        .map(|h| (h.to_string(), row(h, Measure::HopLatency)))
-        .collect();
+    let named = |names: &[&str], measure| -> Vec<Named> {
+        names
+            .iter()
+            .map(|n| Named {
+                name: n.to_string(),
+                figures: row(n, measure),
+            })
+            .collect()
+    };
+    let hops = named(&HOPS, Measure::HopLatency);
     let stages = ["lidar", "tracker", "fuzzy-controller", "actuator"];
-    let cycle_run = stages
-        .iter()
-        .map(|s| (s.to_string(), row(s, Measure::CycleRun)))
-        .collect();
-    let wake_lateness = stages
-        .iter()
-        .map(|s| (s.to_string(), row(s, Measure::WakeLateness)))
-        .collect();
+    let cycle_run = named(&stages, Measure::CycleRun);
+    let wake_lateness = named(&stages, Measure::WakeLateness);
     let (worst_hop, worst) = hops
         .iter()
-        .max_by(|a, b| a.1.p99_us.total_cmp(&b.1.p99_us))
-        .map(|(n, p)| (n.clone(), *p))
+        .max_by(|a, b| a.figures.p99_us.total_cmp(&b.figures.p99_us))
+        .map(|h| (h.name.clone(), h.figures))
         .unwrap_or_default();
     let bare_p = bare.peer.latency;
     let s2a = row("actuator", Measure::SensorToActuator);
@@ -524,15 +542,15 @@ fn print_table(r: &LatencyReport) {
         );
     };
     line("bare iceoryx2 hop", &r.bare_hop, false);
-    for (name, p) in &r.hops {
-        line(name, p, true);
+    for hop in &r.hops {
+        line(&hop.name, &hop.figures, true);
     }
     line("sensor-to-actuator", &r.sensor_to_actuator, false);
-    for (name, p) in &r.cycle_run {
-        line(&format!("cycle run: {name}"), p, false);
+    for stage in &r.cycle_run {
+        line(&format!("cycle run: {}", stage.name), &stage.figures, false);
     }
-    for (name, p) in &r.wake_lateness {
-        line(&format!("wake-up lateness: {name}"), p, false);
+    for stage in &r.wake_lateness {
+        line(&format!("lateness: {}", stage.name), &stage.figures, false);
     }
     let verdict = |met: bool| if met { "met" } else { "MISSED" };
     println!(
@@ -619,8 +637,9 @@ noise_std_m = 0.01
         // Scans at 0, 50 ms, ..., 49.95 s: 1000 of them, the run ends at 49.975 s.
         assert!((s.duration_s - 49.975).abs() < 1e-9, "{}", s.duration_s);
         assert_eq!(&s.robot.path[..3], &[[6.0, 0.0], [0.0, 0.0], [6.0, 0.0]]);
-        // 50 s at 1 m/s over 6 m legs: at least 9 legs.
-        assert!(s.robot.path.len() >= 9, "{}", s.robot.path.len());
+        // 50 s at 1 m/s over 6 m legs: at least 9 legs, then the far goal.
+        assert!(s.robot.path.len() >= 10, "{}", s.robot.path.len());
+        assert_eq!(s.robot.path.last(), Some(&[-1000.0, -1000.0]));
     }
 
     #[test]

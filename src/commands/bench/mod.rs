@@ -1,5 +1,6 @@
-//! `dodger bench`: how our runtime compares with bare baselines measured in
-//! the same run.
+//! `dodger bench latency` and `dodger bench jitter`: how our runtime
+//! compares with bare baselines measured in the same run (`dodger bench
+//! faults` lives in `commands::faults`).
 //!
 //! - [`latency`]: a bare iceoryx2 hop between two processes (publish,
 //!   notify, an event-driven wake-up; [`peer`] is the receiving process)
@@ -21,7 +22,7 @@ use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, Subcommand, ValueEnum};
+use clap::{Args, ValueEnum};
 use hdrhistogram::Histogram;
 use nix::sched::{CpuSet, sched_setaffinity};
 use nix::unistd::Pid;
@@ -30,20 +31,6 @@ use thread_priority::{
     RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
     set_thread_priority_and_policy, thread_native_id,
 };
-
-/// `dodger bench ...`
-#[derive(Debug, Subcommand)]
-pub enum BenchCommand {
-    /// A bare iceoryx2 hop against our services' hops and
-    /// sensor-to-actuator latency, measured in one run.
-    Latency(LatencyArgs),
-    /// Our fixed-rate loop's wake-up lateness against cyclictest (or a bare
-    /// clock_nanosleep loop), measured in one run.
-    Jitter(JitterArgs),
-    /// The receiving process of the bare hop (started by `bench latency`).
-    #[command(hide = true)]
-    Peer(PeerArgs),
-}
 
 /// The payload of the bare hop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
@@ -97,7 +84,11 @@ pub struct LatencyArgs {
     pub cpus: Vec<usize>,
     /// The sim driver's scenario; the bench runs it for `--samples` scans,
     /// driving its path back and forth so the goal never ends the run early.
-    #[arg(long, value_name = "F", default_value = "scenarios/paper-crossing.toml")]
+    #[arg(
+        long,
+        value_name = "F",
+        default_value = "scenarios/paper-crossing.toml"
+    )]
     pub scenario: PathBuf,
     /// Print one JSON object.
     #[arg(long)]
@@ -157,13 +148,19 @@ pub struct PeerArgs {
     pub idle_timeout_s: f64,
 }
 
-/// Runs the bench subcommand.
-pub fn run(command: BenchCommand) -> Result<()> {
-    match command {
-        BenchCommand::Latency(args) => latency::run(&args),
-        BenchCommand::Jitter(args) => jitter::run(&args),
-        BenchCommand::Peer(args) => peer::run(&args),
-    }
+/// `dodger bench latency`.
+pub fn latency(args: &LatencyArgs) -> Result<()> {
+    latency::run(args)
+}
+
+/// `dodger bench jitter`.
+pub fn jitter(args: &JitterArgs) -> Result<()> {
+    jitter::run(args)
+}
+
+/// `dodger bench peer` (hidden).
+pub fn peer(args: &PeerArgs) -> Result<()> {
+    peer::run(args)
 }
 
 /// Percentiles of one histogram, µs.
@@ -316,78 +313,99 @@ impl Machine {
     }
 }
 
-/// A child process that is killed (SIGKILL) and reaped when dropped.
+/// A child process that is stopped and reaped when dropped.
 pub struct ChildGuard {
     child: Option<Child>,
     name: String,
+    /// Readers of the piped stdout and stderr, so a child that prints more
+    /// than a pipe holds (cyclictest's histogram) never blocks on it.
+    stdout: Option<std::thread::JoinHandle<String>>,
+    stderr: Option<std::thread::JoinHandle<String>>,
+}
+
+/// Reads a pipe to its end on a thread.
+fn drain(
+    pipe: Option<impl std::io::Read + Send + 'static>,
+) -> Option<std::thread::JoinHandle<String>> {
+    let mut pipe = pipe?;
+    std::thread::Builder::new()
+        .name("bench-pipe".into())
+        .spawn(move || {
+            let mut text = String::new();
+            let _ = pipe.read_to_string(&mut text);
+            text
+        })
+        .ok()
 }
 
 impl ChildGuard {
     /// Starts `command`.
     pub fn spawn(name: &str, command: &mut Command) -> Result<Self> {
-        let child = command
+        let mut child = command
             .spawn()
             .with_context(|| format!("cannot start {name}"))?;
         Ok(Self {
+            stdout: drain(child.stdout.take()),
+            stderr: drain(child.stderr.take()),
             child: Some(child),
             name: name.to_string(),
         })
-    }
-
-    /// The process id.
-    pub fn id(&self) -> Option<u32> {
-        self.child.as_ref().map(Child::id)
-    }
-
-    /// Whether the process has exited.
-    pub fn exited(&mut self) -> bool {
-        self.child
-            .as_mut()
-            .is_none_or(|c| matches!(c.try_wait(), Ok(Some(_)) | Err(_)))
     }
 
     /// Waits up to `timeout` for the process to exit by itself, then
     /// returns what it wrote to its (piped) stdout; kills it on timeout.
     pub fn finish(mut self, timeout: Duration) -> Result<String> {
         let deadline = Instant::now() + timeout;
-        while !self.exited() {
+        let status = loop {
+            let Some(child) = self.child.as_mut() else {
+                bail!("{} is gone", self.name);
+            };
+            if let Some(status) = child
+                .try_wait()
+                .with_context(|| format!("cannot wait for {}", self.name))?
+            {
+                break status;
+            }
             if Instant::now() >= deadline {
                 bail!("{} did not finish within {timeout:?}", self.name);
             }
             std::thread::sleep(Duration::from_millis(5));
-        }
-        let Some(child) = self.child.take() else {
-            bail!("{} is gone", self.name);
         };
-        let output = child
-            .wait_with_output()
-            .with_context(|| format!("cannot read what {} printed", self.name))?;
-        if !output.status.success() {
-            bail!(
-                "{} failed ({}): {}",
-                self.name,
-                output.status,
-                String::from_utf8_lossy(&output.stderr).trim()
-            );
+        self.child = None;
+        let read = |reader: Option<std::thread::JoinHandle<String>>| {
+            reader.and_then(|r| r.join().ok()).unwrap_or_default()
+        };
+        let stdout = read(self.stdout.take());
+        let stderr = read(self.stderr.take());
+        if !status.success() {
+            bail!("{} failed ({status}): {}", self.name, stderr.trim());
         }
-        Ok(String::from_utf8_lossy(&output.stdout).into_owned())
+        Ok(stdout)
     }
 }
 
 impl Drop for ChildGuard {
+    /// SIGTERM first (stress-ng then stops its workers), SIGKILL after 2 s.
     fn drop(&mut self) {
-        if let Some(child) = self.child.as_mut() {
-            let _ = child.kill();
-            let _ = child.wait();
+        let Some(child) = self.child.as_mut() else {
+            return;
+        };
+        if let Ok(pid) = i32::try_from(child.id()) {
+            let _ = nix::sys::signal::kill(Pid::from_raw(pid), nix::sys::signal::Signal::SIGTERM);
         }
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while matches!(child.try_wait(), Ok(None)) && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = child.kill();
+        let _ = child.wait();
     }
 }
 
 /// Whether `program` is on the `PATH`.
 pub fn installed(program: &str) -> bool {
-    std::env::var_os("PATH").is_some_and(|paths| {
-        std::env::split_paths(&paths).any(|dir| dir.join(program).is_file())
-    })
+    std::env::var_os("PATH")
+        .is_some_and(|paths| std::env::split_paths(&paths).any(|dir| dir.join(program).is_file()))
 }
 
 /// `scripts/install-bench-tools.sh`, built in so the installed binary can
