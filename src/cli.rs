@@ -223,9 +223,14 @@ pub struct ControllerArgs {
     /// The major-obstacle selector.
     #[arg(long, value_enum)]
     pub selector: Option<SelectorArg>,
-    /// The safety supervisor (SPEC.md section 2b); `off` runs the paper as published.
+    /// The safety supervisor (SPEC.md section 2b); `off` together with
+    /// `--crossing off` runs the paper as published.
     #[arg(long, value_enum)]
     pub supervisor: Option<Switch>,
+    /// The crossing planner and its detours round walkers' lanes (beyond
+    /// SPEC.md; see the controller crate's `crossing` and `route` modules).
+    #[arg(long, value_enum)]
+    pub crossing: Option<Switch>,
 }
 
 /// `dodger sim run`

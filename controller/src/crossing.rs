@@ -1,43 +1,118 @@
-//! The crossing check (beyond the paper): before the robot commits to a
-//! speed along its chosen direction, it looks a few seconds ahead and keeps
-//! to the fastest speed that does not meet any tracked obstacle's predicted
-//! path, so it waits outside a walker's lane instead of stopping in it.
+//! The crossing planner (beyond the paper): before the robot commits to a
+//! direction and a speed, it rolls a handful of candidate motions a few
+//! seconds ahead against the tracked obstacles' predicted paths and keeps
+//! the best one that stays clear, so that it crosses traffic behind the
+//! walkers, goes round them, or waits outside their lanes instead of
+//! stopping in them.
 //!
 //! The paper's controller reacts to the major obstacle's distance and
 //! closing speed now; the safety supervisor guarantees a stop before any
 //! obstacle can reach the robot. Neither asks *where* the robot will stand
 //! when it stops, and in traffic that is most often inside the lane of the
-//! obstacle it stopped for (SPEC.md 2b: "obstacles reverse without
-//! warning"). This check is a velocity obstacle along the path: candidate
-//! speeds from 0 to the allowed maximum are rolled out with the robot's
-//! acceleration limit, obstacles at constant velocity, and the fastest
-//! candidate that keeps `min_clearance_m` over `horizon_s` wins. When even
-//! standing still is not clear (an obstacle walks at the robot), the
-//! candidate with the most clearance is taken, which may mean moving on.
+//! obstacle it stopped for, where the walker comes back through it.
+//!
+//! The candidates are the paper's own choice first (the local target of
+//! SPEC.md section 3 at the fuzzy speed), then headings fanned out around it
+//! at a few speeds, standing still, and backing off. Each is rolled out with
+//! the drive's wheel-speed and acceleration limits and Eq. 1's steering over
+//! `horizon_s`, the obstacles moving at their estimated velocities, their
+//! discs growing at `clearance_growth_m_s` for the error of the prediction.
+//! A candidate is *clear* when it keeps `min_clearance_m` over the horizon,
+//! does not run into static structure, and, if it ends standing, its place
+//! stays clear for `wait_horizon_s` more. A candidate the supervisor does
+//! not allow is never taken.
+//!
+//! The choice, in order: the clear candidates no faster than the fuzzy speed
+//! (so the paper's speed law stays an upper bound wherever it is safe), then
+//! any clear candidate, each by progress towards the waypoint less a cost
+//! for turning away from the local target; when none is clear, the one that
+//! meets an obstacle latest. Every buffer is sized in [`Crossing::new`].
 
-use ipc_types::Track;
+use std::f64::consts::PI;
+
+use ipc_types::{FreeSpace, MAX_TRACKS, Track};
 use nalgebra::{Point2, Vector2};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{InvalidValue, check_positive, check_range};
-use crate::geometry::RobotState;
+use crate::geometry::{Pose2, RobotState, small_sin_cos, wrap_angle};
 use crate::robot::RobotParams;
+use crate::route::RouteParams;
+use crate::supervisor::{STANDING_M_S, Supervisor};
+use crate::traffic::{Lane, Traffic};
+
+/// Longest roll-out, in steps.
+const MAX_STEPS: usize = 64;
+/// Most headings fanned out around the local target.
+const MAX_HEADINGS: u32 = 32;
+/// Speeds whose safety one cycle remembers: standing, backing off, the
+/// fuzzy speed and up to 21 steps.
+const SAFE_SLOTS: usize = 24;
+/// Most candidates a cycle tries.
+const MAX_CANDIDATES: usize = 160;
+/// Most static points kept near the robot.
+const MAX_STATIC_POINTS: usize = 512;
 
 /// Section `[crossing]` of the controller configuration.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CrossingConfig {
-    /// Whether the check applies; `false` leaves the speed to the fuzzy
-    /// controller and the supervisor, as SPEC.md has it.
+    /// Whether the planner runs; `false` leaves direction and speed to the
+    /// local target, the fuzzy controller and the supervisor, as SPEC.md has it.
     pub enabled: bool,
-    /// How far ahead the paths are rolled out, s.
+    /// How far ahead the candidates are rolled out, s.
     pub horizon_s: f64,
     /// Time step of the roll-out, s.
     pub step_s: f64,
-    /// Clearance (surface to surface) a candidate must keep, m.
+    /// Clearance (surface to surface) a clear candidate keeps, m.
     pub min_clearance_m: f64,
-    /// Number of candidate speeds above 0.
+    /// Growth of the predicted obstacles' discs per second of look-ahead, m/s.
+    pub clearance_growth_m_s: f64,
+    /// Candidate speeds per heading above 0: equal steps up to the top
+    /// fuzzy speed, besides the fuzzy speed itself.
     pub speed_steps: u32,
+    /// Headings fanned out on either side of the local target's bearing.
+    pub headings: u32,
+    /// Angle between fanned-out headings, degrees.
+    pub heading_step_deg: f64,
+    /// Speed of the backing-off candidate, m/s; 0 never backs off.
+    pub reverse_speed_m_s: f64,
+    /// How long the place where a candidate stops must stay clear after the
+    /// horizon, s.
+    pub wait_horizon_s: f64,
+    /// Cost of heading away from the local target, in metres of progress per radian.
+    pub turn_cost_m_per_rad: f64,
+    /// Whether the robot detours round the ends of lanes it would otherwise
+    /// cross (see [`crate::route`]).
+    pub detours: bool,
+    /// Price of crossing a lane when routes are compared, m of route.
+    pub detour_crossing_cost_m: f64,
+    /// A new detour must beat the route in use by this much, m.
+    pub detour_hysteresis_m: f64,
+    /// Time between pricings of the routes, s.
+    pub detour_period_s: f64,
+    /// Room kept beyond a lane's end when going round it, on top of both
+    /// radii, m.
+    pub detour_clearance_m: f64,
+    /// A via point counts as reached within this distance, m.
+    pub detour_reached_m: f64,
+    /// Whether a candidate that would meet an obstacle while moving may
+    /// still be taken as far as it can stop short of it, to wait there.
+    pub stop_short: bool,
+    /// Price of a plan in which a walker is predicted to walk into the
+    /// standing robot (not its fault, but the sensor is blinded and it is
+    /// no way to cross), in metres of progress.
+    pub passive_contact_cost_m: f64,
+    /// Price of a plan that waits inside a known lane (a walker will come
+    /// back along it), in metres of progress.
+    pub lane_wait_cost_m: f64,
+    /// Bonus for keeping the last cycle's heading (or standing still), in
+    /// metres of progress; changing between forward and backing off costs
+    /// as much. Keeps the choice from flickering as the predictions move.
+    pub commitment_m: f64,
+    /// Look-ahead against static structure: a candidate must be able to
+    /// stop before it within this time of driving, s.
+    pub static_horizon_s: f64,
 }
 
 impl Default for CrossingConfig {
@@ -45,38 +120,342 @@ impl Default for CrossingConfig {
         Self {
             enabled: true,
             horizon_s: 3.0,
-            step_s: 0.1,
+            step_s: 0.2,
             min_clearance_m: 0.1,
-            speed_steps: 10,
+            clearance_growth_m_s: 0.1,
+            speed_steps: 2,
+            headings: 4,
+            heading_step_deg: 30.0,
+            reverse_speed_m_s: 0.3,
+            wait_horizon_s: 6.0,
+            turn_cost_m_per_rad: 0.3,
+            commitment_m: 0.3,
+            detours: true,
+            detour_crossing_cost_m: 1.5,
+            detour_hysteresis_m: 0.5,
+            detour_period_s: 0.5,
+            detour_clearance_m: 0.2,
+            detour_reached_m: 0.4,
+            stop_short: true,
+            passive_contact_cost_m: 1.5,
+            lane_wait_cost_m: 0.5,
+            static_horizon_s: 1.0,
         }
     }
 }
 
 impl CrossingConfig {
+    /// The detour planner's parameters for a robot of `robot_radius_m`.
+    pub fn route_params(&self, robot_radius_m: f64) -> RouteParams {
+        RouteParams {
+            enabled: self.enabled && self.detours,
+            crossing_cost_m: self.detour_crossing_cost_m,
+            hysteresis_m: self.detour_hysteresis_m,
+            replan_period_s: self.detour_period_s,
+            clearance_m: self.detour_clearance_m,
+            reached_m: self.detour_reached_m,
+            robot_radius_m,
+        }
+    }
+
     /// Checks every field; `prefix` is the keys' dotted path.
     pub fn validate(&self, prefix: &str) -> Result<(), InvalidValue> {
-        check_positive(prefix, "horizon_s", self.horizon_s, 30.0)?;
-        check_range(prefix, "step_s", self.step_s, 0.01, self.horizon_s)?;
+        check_positive(prefix, "horizon_s", self.horizon_s, 12.0)?;
+        check_range(
+            prefix,
+            "step_s",
+            self.step_s,
+            self.horizon_s / MAX_STEPS as f64,
+            self.horizon_s,
+        )?;
         check_range(prefix, "min_clearance_m", self.min_clearance_m, 0.0, 5.0)?;
-        check_range(prefix, "speed_steps", self.speed_steps, 1, 100)
+        check_range(
+            prefix,
+            "clearance_growth_m_s",
+            self.clearance_growth_m_s,
+            0.0,
+            5.0,
+        )?;
+        check_range(prefix, "speed_steps", self.speed_steps, 1, 20)?;
+        check_range(prefix, "headings", self.headings, 0, MAX_HEADINGS)?;
+        check_range(
+            prefix,
+            "heading_step_deg",
+            self.heading_step_deg,
+            1.0,
+            180.0,
+        )?;
+        check_range(
+            prefix,
+            "reverse_speed_m_s",
+            self.reverse_speed_m_s,
+            0.0,
+            5.0,
+        )?;
+        check_range(prefix, "wait_horizon_s", self.wait_horizon_s, 0.0, 60.0)?;
+        check_range(
+            prefix,
+            "turn_cost_m_per_rad",
+            self.turn_cost_m_per_rad,
+            0.0,
+            10.0,
+        )?;
+        check_range(prefix, "commitment_m", self.commitment_m, 0.0, 10.0)?;
+        check_range(
+            prefix,
+            "detour_crossing_cost_m",
+            self.detour_crossing_cost_m,
+            0.0,
+            100.0,
+        )?;
+        check_range(
+            prefix,
+            "detour_hysteresis_m",
+            self.detour_hysteresis_m,
+            0.0,
+            100.0,
+        )?;
+        check_positive(prefix, "detour_period_s", self.detour_period_s, 60.0)?;
+        check_range(
+            prefix,
+            "detour_clearance_m",
+            self.detour_clearance_m,
+            0.0,
+            5.0,
+        )?;
+        check_positive(prefix, "detour_reached_m", self.detour_reached_m, 10.0)?;
+        check_range(
+            prefix,
+            "passive_contact_cost_m",
+            self.passive_contact_cost_m,
+            0.0,
+            100.0,
+        )?;
+        check_range(
+            prefix,
+            "lane_wait_cost_m",
+            self.lane_wait_cost_m,
+            0.0,
+            100.0,
+        )?;
+        check_range(prefix, "static_horizon_s", self.static_horizon_s, 0.0, 10.0)
     }
 }
 
-/// Rolls out candidate speeds against the tracks' predicted paths.
-#[derive(Debug, Clone)]
-pub struct CrossingCheck {
-    config: CrossingConfig,
-    robot_radius_m: f64,
-    accel_m_s2: f64,
+/// What the planner chose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plan {
+    /// The point to steer towards (odometry frame), m.
+    pub target: Point2<f64>,
+    /// Signed speed, m/s: negative backs off straight along the heading.
+    pub v_m_s: f64,
+    /// Whether this is the paper's own choice (local target, fuzzy speed or slower).
+    pub nominal: bool,
+    /// Whether the choice is clear over the horizon (else it is the one
+    /// that meets an obstacle latest).
+    pub clear: bool,
+    /// The fastest forward candidate the supervisor allowed, m/s.
+    pub v_cap_m_s: f64,
+    /// When the choice is predicted to meet an obstacle, s (infinite if
+    /// never within the horizon).
+    pub hit_s: f64,
 }
 
-impl CrossingCheck {
-    /// A check for `robot`.
-    pub fn new(config: CrossingConfig, robot: &RobotParams) -> Self {
+/// An obstacle as the roll-out sees it.
+#[derive(Debug, Clone, Copy)]
+struct Mover {
+    center: Point2<f64>,
+    velocity: Vector2<f64>,
+    /// Obstacle radius plus robot radius plus the clearance kept, m.
+    reach_m: f64,
+    /// First roll-out step at which it could touch the robot.
+    first_step: usize,
+    /// How it moves when it walks a known lane.
+    lane: Option<LaneMotion>,
+}
+
+/// A mover on a known lane.
+#[derive(Debug, Clone, Copy)]
+struct LaneMotion {
+    lane: Lane,
+    /// Its distance along the lane now, m.
+    along_m: f64,
+    /// Its offset from the lane's line.
+    offset: Vector2<f64>,
+    /// Signed speed along the lane, m/s.
+    speed_m_s: f64,
+    /// Whether its direction is unknown (a young track): it may then be
+    /// anywhere within `speed_m_s * t` either way.
+    either_way: bool,
+}
+
+impl Mover {
+    /// Where the mover may be `t_s` from now, its disc grown at `growth_m_s`.
+    fn frame(&self, t_s: f64, growth_m_s: f64) -> MoverFrame {
+        let reach = self.reach_m + growth_m_s * t_s;
+        let (center, direction, spread_m) = match &self.lane {
+            None => (self.center + self.velocity * t_s, Vector2::zeros(), 0.0),
+            Some(motion) if motion.either_way => (
+                self.center,
+                motion.lane.direction,
+                motion.speed_m_s.abs() * t_s,
+            ),
+            Some(motion) => {
+                let s = motion
+                    .lane
+                    .position_after(motion.along_m, motion.speed_m_s, t_s);
+                (
+                    motion.lane.point_at(s) + motion.offset,
+                    Vector2::zeros(),
+                    0.0,
+                )
+            }
+        };
+        MoverFrame {
+            center,
+            direction,
+            spread_m,
+            reach_sq: reach * reach,
+        }
+    }
+}
+
+/// Where a mover may be at one roll-out step: on the stretch of half
+/// length `spread_m` along `direction` through `center` (a point when 0),
+/// and how near the robot's centre may come, squared.
+#[derive(Debug, Clone, Copy, Default)]
+struct MoverFrame {
+    center: Point2<f64>,
+    direction: Vector2<f64>,
+    spread_m: f64,
+    reach_sq: f64,
+}
+
+impl MoverFrame {
+    /// Whether the robot centred at `point` touches the mover.
+    #[inline(always)]
+    fn touches(&self, point: Point2<f64>) -> bool {
+        let offset = point - self.center;
+        let along = offset
+            .dot(&self.direction)
+            .clamp(-self.spread_m, self.spread_m);
+        (offset - self.direction * along).norm_squared() < self.reach_sq
+    }
+}
+
+/// A motion to try: steer towards `heading_rad` at `v_m_s` (backing off
+/// straight when negative).
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    heading_rad: f64,
+    /// Where to steer (the local target itself for the paper's heading).
+    target: Point2<f64>,
+    v_m_s: f64,
+    /// Which of [`Search::safe`] holds the supervisor's word on `v_m_s`.
+    slot: usize,
+    /// How far it turns from the local target's bearing, rad.
+    turn_rad: f64,
+    /// Whether it is the paper's choice (local target, fuzzy speed or less).
+    nominal: bool,
+}
+
+/// One cycle's search: what it needs, and the best so far.
+struct Search<'a> {
+    robot: &'a RobotState,
+    waypoint: Point2<f64>,
+    /// Bearing of the waypoint from the robot, rad.
+    waypoint_heading_rad: f64,
+    distance_now: f64,
+    supervisor: &'a Supervisor,
+    traffic: &'a Traffic,
+    /// The fuzzy speed, m/s.
+    v_pref_m_s: f64,
+    /// The supervisor's word on each speed slot: standing, backing off, the
+    /// fuzzy speed, then the speed steps.
+    safe: [Option<bool>; SAFE_SLOTS],
+    /// Tier (0: clear and no faster than the fuzzy speed, 1: clear, 2: not
+    /// clear), cost and plan of the best candidate.
+    best: Option<(u8, f64, Plan)>,
+}
+
+impl Search<'_> {
+    fn is_safe(&mut self, slot: usize, v_m_s: f64) -> bool {
+        let (supervisor, robot) = (self.supervisor, self.robot);
+        *self.safe[slot].get_or_insert_with(|| supervisor.is_safe(robot, v_m_s))
+    }
+
+    /// The fastest a candidate may go and still honour the fuzzy speed.
+    fn v_pref_bound(&self, _candidate: &Candidate) -> f64 {
+        if std::env::var_os("NOFUZZYCAP").is_some() {
+            return f64::INFINITY;
+        }
+        self.v_pref_m_s + 1e-9
+    }
+}
+
+/// One rolled-out candidate: where the robot is at each step, and the
+/// first step at which it meets a mover.
+#[derive(Debug, Clone, Copy)]
+struct Outcome {
+    /// First step with a predicted contact, and the robot's forward speed
+    /// then (`None`: clear over the horizon).
+    hit: Option<(usize, f64)>,
+    /// Robot centre at each step (step 0: now).
+    positions: [Point2<f64>; MAX_STEPS + 1],
+    /// Unit heading at each step.
+    headings: [Vector2<f64>; MAX_STEPS + 1],
+    /// Forward speed at each step, m/s.
+    speeds: [f64; MAX_STEPS + 1],
+    /// Nearest the roll-out comes to the waypoint up to each step, m.
+    closest_m: [f64; MAX_STEPS + 1],
+    /// Steps rolled out (up to the hit, or the horizon).
+    last: usize,
+}
+
+impl Outcome {
+    /// Time of the first predicted contact, s (infinite if none).
+    fn hit_s(&self, step_s: f64) -> f64 {
+        self.hit.map_or(f64::INFINITY, |(k, _)| k as f64 * step_s)
+    }
+}
+
+/// The crossing planner.
+#[derive(Debug, Clone)]
+pub struct Crossing {
+    config: CrossingConfig,
+    robot: RobotParams,
+    steps: usize,
+    movers: Vec<Mover>,
+    /// Where each mover may be at each roll-out step: step-major, with
+    /// room for [`MAX_TRACKS`] movers per step.
+    frames: Vec<MoverFrame>,
+    static_points: Vec<Point2<f64>>,
+    /// Heading chosen in the last cycle, if the planner chose.
+    last_heading_rad: Option<f64>,
+    /// Youngest track whose direction along a lane is trusted, scans.
+    min_age_scans: u32,
+    /// Speed chosen in the last cycle, m/s.
+    last_v_m_s: f64,
+    /// Whether the last cycle took the paper's choice (or stood).
+    last_nominal: bool,
+}
+
+impl Crossing {
+    /// A planner for `robot` that trusts the direction of tracks at least
+    /// `min_age_scans` old; every buffer is allocated here.
+    pub fn new(config: CrossingConfig, robot: &RobotParams, min_age_scans: u32) -> Self {
+        let steps = ((config.horizon_s / config.step_s).ceil() as usize).clamp(1, MAX_STEPS);
         Self {
             config,
-            robot_radius_m: robot.radius_m,
-            accel_m_s2: robot.max_accel_m_s2,
+            robot: *robot,
+            steps,
+            movers: Vec::with_capacity(MAX_TRACKS),
+            frames: vec![MoverFrame::default(); (steps + 1) * MAX_TRACKS],
+            static_points: Vec::with_capacity(MAX_STATIC_POINTS),
+            last_heading_rad: None,
+            min_age_scans,
+            last_v_m_s: 0.0,
+            last_nominal: true,
         }
     }
 
@@ -85,76 +464,644 @@ impl CrossingCheck {
         &self.config
     }
 
-    /// The speed to drive at along the unit vector `direction`, at most
-    /// `v_max_m_s`, given the robot now and the tracks (odometry frame).
-    /// Returns `v_max_m_s` unchanged when the check is off.
-    pub fn speed(
-        &self,
+    /// Chooses where to steer and how fast.
+    ///
+    /// `nominal` is the local target of SPEC.md section 3 (none when it
+    /// found the way blocked), `waypoint` the waypoint it leads to, `v_pref`
+    /// the fuzzy speed and `v_top` the fastest the fuzzy controller ever asks
+    /// for (m/s). `free_space` was seen from `scan_pose`; `supervisor` has
+    /// been updated with `tracks`, and `traffic` has learnt from them.
+    #[allow(clippy::too_many_arguments)]
+    pub fn plan(
+        &mut self,
         robot: &RobotState,
-        direction: Vector2<f64>,
-        v_max_m_s: f64,
         tracks: &[Track],
-    ) -> f64 {
-        if !self.config.enabled || !(v_max_m_s > 0.0) {
-            return v_max_m_s.max(0.0);
-        }
-        let steps = self.config.speed_steps;
-        let mut best = (f64::NEG_INFINITY, 0.0);
-        for k in (0..=steps).rev() {
-            let v = v_max_m_s * f64::from(k) / f64::from(steps);
-            let clearance = self.min_clearance(robot, direction, v, tracks);
-            if clearance >= self.config.min_clearance_m {
-                return v;
+        free_space: &FreeSpace,
+        scan_pose: &Pose2,
+        waypoint: Point2<f64>,
+        nominal: Option<Point2<f64>>,
+        v_pref: f64,
+        v_top: f64,
+        supervisor: &Supervisor,
+        traffic: &Traffic,
+    ) -> Plan {
+        let position = robot.pose.position();
+        let v_pref = v_pref.clamp(0.0, v_top);
+        let nominal_target = nominal.unwrap_or(waypoint);
+        let to_nominal = nominal_target - position;
+        let nominal_heading = if to_nominal.norm() > 1e-6 {
+            to_nominal.y.atan2(to_nominal.x)
+        } else {
+            robot.pose.yaw_rad
+        };
+        self.load_movers(robot, tracks, traffic, v_top);
+        self.load_static_points(free_space, scan_pose, tracks, position, v_top);
+        let to_waypoint = waypoint - position;
+        let waypoint_heading = if to_waypoint.norm() > 1e-6 {
+            to_waypoint.y.atan2(to_waypoint.x)
+        } else {
+            robot.pose.yaw_rad
+        };
+        let mut search = Search {
+            robot,
+            waypoint,
+            waypoint_heading_rad: waypoint_heading,
+            distance_now: to_waypoint.norm(),
+            supervisor,
+            traffic,
+            v_pref_m_s: v_pref,
+            safe: [None; SAFE_SLOTS],
+            best: None,
+        };
+
+        // The paper's own choice, kept whenever it is clear and the robot
+        // was not set on another course.
+        let nominal_candidate = Candidate {
+            heading_rad: nominal_heading,
+            target: nominal_target,
+            v_m_s: v_pref,
+            slot: if v_pref > 0.0 { 2 } else { 0 },
+            turn_rad: wrap_angle(nominal_heading - waypoint_heading).abs(),
+            nominal: nominal.is_some(),
+        };
+        let evaluated = self.evaluate(&mut search, &nominal_candidate);
+        let chosen = match evaluated {
+            Some(plan) if plan.clear && nominal.is_some() && self.last_nominal => plan,
+            _ => {
+                self.search(&mut search, &nominal_candidate, v_top);
+                search.best.map(|(_, _, plan)| plan).unwrap_or(Plan {
+                    target: nominal_target,
+                    v_m_s: 0.0,
+                    nominal: true,
+                    clear: false,
+                    v_cap_m_s: 0.0,
+                    hit_s: 0.0,
+                })
             }
-            if clearance > best.0 {
-                best = (clearance, v);
-            }
-        }
-        best.1
+        };
+        let speeds = self.config.speed_steps;
+        let v_cap_m_s = search.safe[2..]
+            .iter()
+            .enumerate()
+            .filter(|(_, safe)| **safe == Some(true))
+            .map(|(slot, _)| match slot {
+                0 => v_pref,
+                k => v_top * k as f64 / f64::from(speeds),
+            })
+            .fold(0.0, f64::max);
+        let plan = Plan {
+            v_cap_m_s,
+            ..chosen
+        };
+        self.last_heading_rad = if plan.v_m_s > 0.0 {
+            let to = plan.target - position;
+            Some(to.y.atan2(to.x))
+        } else {
+            None
+        };
+        self.last_v_m_s = plan.v_m_s;
+        self.last_nominal = plan.nominal || plan.v_m_s == 0.0;
+        plan
     }
 
-    /// Smallest clearance to any track over the horizon when the robot
-    /// changes to `v_target_m_s` along `direction` as fast as it can, m.
-    fn min_clearance(
-        &self,
-        robot: &RobotState,
-        direction: Vector2<f64>,
-        v_target_m_s: f64,
-        tracks: &[Track],
-    ) -> f64 {
-        let dt = self.config.step_s;
-        let steps = (self.config.horizon_s / dt).ceil() as usize;
-        let start = robot.pose.position();
-        let mut min_clearance = f64::INFINITY;
-        for track in tracks {
-            let center = Point2::new(track.x_m, track.y_m);
-            let velocity = Vector2::new(track.vx_m_s, track.vy_m_s);
-            let reach = self.robot_radius_m + track.radius_m;
-            // Far enough that neither can close the gap within the horizon.
-            let closing_bound =
-                (v_target_m_s.max(robot.v_m_s) + velocity.norm()) * self.config.horizon_s;
-            if (center - start).norm() - reach > closing_bound + self.config.min_clearance_m {
-                continue;
+    /// Every candidate but the paper's own: headings fanned out round the
+    /// waypoint's bearing (and the last cycle's heading) at a few speeds,
+    /// standing still, backing off. They are tried most promising first,
+    /// and one that could not beat the best clear candidate even if it were
+    /// clear is not rolled out.
+    fn search(&self, search: &mut Search, nominal: &Candidate, v_top: f64) {
+        let position = search.robot.pose.position();
+        let v_pref = nominal.v_m_s;
+        let speeds = self.config.speed_steps;
+        let fan = self.config.headings as i32;
+        let step_rad = self.config.heading_step_deg.to_radians();
+        let mut candidates = [*nominal; MAX_CANDIDATES];
+        let mut count = 0;
+        let mut push = |candidate: Candidate| {
+            if count < MAX_CANDIDATES {
+                candidates[count] = candidate;
+                count += 1;
             }
-            let mut s = 0.0;
-            let mut v = robot.v_m_s.max(0.0);
-            for step in 0..=steps {
-                let t = step as f64 * dt;
-                let gap = (start + direction * s - (center + velocity * t)).norm() - reach;
-                min_clearance = min_clearance.min(gap);
-                let dv = (v_target_m_s - v).clamp(-self.accel_m_s2 * dt, self.accel_m_s2 * dt);
-                s += (v + 0.5 * dv) * dt;
-                v += dv;
+        };
+        if nominal.v_m_s > 0.0 {
+            push(Candidate {
+                v_m_s: 0.0,
+                slot: 0,
+                ..*nominal
+            });
+        }
+        if self.config.reverse_speed_m_s > 0.0 {
+            push(Candidate {
+                heading_rad: search.robot.pose.yaw_rad,
+                target: nominal.target,
+                v_m_s: -self.config.reverse_speed_m_s,
+                slot: 1,
+                turn_rad: PI,
+                nominal: false,
+            });
+        }
+        let base = search.waypoint_heading_rad;
+        let mut headings = [0.0; 2 * MAX_HEADINGS as usize + 3];
+        let mut heading_count = 0;
+        for h in -fan..=fan {
+            let offset = f64::from(h) * step_rad;
+            if offset.abs() <= PI + 1e-9 {
+                headings[heading_count] = wrap_angle(base + offset);
+                heading_count += 1;
             }
         }
-        min_clearance
+        for extra in [Some(nominal.heading_rad), self.last_heading_rad]
+            .into_iter()
+            .flatten()
+        {
+            let known = headings[..heading_count]
+                .iter()
+                .any(|&h| wrap_angle(h - extra).abs() < 2f64.to_radians());
+            if !known {
+                headings[heading_count] = extra;
+                heading_count += 1;
+            }
+        }
+        for &heading_rad in &headings[..heading_count] {
+            let is_nominal_heading = wrap_angle(heading_rad - nominal.heading_rad).abs() < 1e-9;
+            let target = if is_nominal_heading {
+                nominal.target
+            } else {
+                position + Vector2::new(heading_rad.cos(), heading_rad.sin())
+            };
+            for k in 0..=speeds {
+                let (v, slot) = if k == 0 {
+                    (v_pref, 2)
+                } else {
+                    (v_top * f64::from(k) / f64::from(speeds), 2 + k as usize)
+                };
+                // The paper's choice was tried first; no speed twice.
+                if v <= 0.0
+                    || (is_nominal_heading && k == 0)
+                    || (k > 0 && (v - v_pref).abs() < 1e-3)
+                {
+                    continue;
+                }
+                push(Candidate {
+                    heading_rad,
+                    target,
+                    v_m_s: v,
+                    slot,
+                    turn_rad: wrap_angle(heading_rad - base).abs(),
+                    nominal: is_nominal_heading && v <= v_pref + 1e-9 && nominal.nominal,
+                });
+            }
+        }
+        let horizon_s = self.steps as f64 * self.config.step_s;
+        let (v_pref_m_s, distance_now) = (search.v_pref_m_s, search.distance_now);
+        let bound = |c: &Candidate| -> (u8, f64) {
+            let tier = u8::from(c.v_m_s > v_pref_m_s + 1e-9);
+            let progress = (c.v_m_s.max(0.0) * horizon_s).min(distance_now);
+            let cost = -progress - 0.01 * c.v_m_s + self.config.turn_cost_m_per_rad * c.turn_rad
+                - self.config.commitment_m;
+            (tier, cost)
+        };
+        let candidates = &mut candidates[..count];
+        candidates.sort_unstable_by(|a, b| {
+            let (ta, ca) = bound(a);
+            let (tb, cb) = bound(b);
+            ta.cmp(&tb).then(ca.total_cmp(&cb))
+        });
+        for candidate in candidates.iter() {
+            if let Some((tier, cost, _)) = search.best
+                && tier < 2
+                && bound(candidate) >= (tier, cost)
+            {
+                // Sorted by bound: nothing after this can win either.
+                break;
+            }
+            self.evaluate(search, candidate);
+        }
     }
+
+    /// Rolls `candidate` out and offers it to `search`; returns its plan if
+    /// the supervisor and the static structure allow it.
+    fn evaluate(&self, search: &mut Search, candidate: &Candidate) -> Option<Plan> {
+        let v = candidate.v_m_s;
+        let robot = search.robot;
+        if v > 0.0 {
+            let stopping_m =
+                v * self.config.static_horizon_s + v * v / (2.0 * self.robot.max_accel_m_s2);
+            let free_m = self.static_free_distance(robot.pose.position(), candidate.heading_rad);
+            if stopping_m > free_m {
+                return None;
+            }
+        }
+        if candidate.slot >= SAFE_SLOTS || !search.is_safe(candidate.slot, v) {
+            return None;
+        }
+        let reverse = v < 0.0;
+        let outcome = self.roll_out(robot, candidate.heading_rad, v, reverse, search.waypoint);
+        let switch = self.switch_cost(candidate);
+        let turn_cost = self.config.turn_cost_m_per_rad * candidate.turn_rad;
+        let hit_s = outcome.hit_s(self.config.step_s);
+        let plan = |v_m_s: f64, clear: bool| Plan {
+            target: candidate.target,
+            v_m_s,
+            nominal: candidate.nominal || v_m_s == 0.0,
+            clear,
+            v_cap_m_s: 0.0,
+            hit_s,
+        };
+        // Tiers: 0 no contact and no faster than the fuzzy speed, 1 no
+        // contact, 2 walked into while standing, 3 a contact while moving.
+        let speed_tier = if v <= search.v_pref_bound(candidate) {
+            0
+        } else {
+            1
+        };
+        let standing = v <= 0.0;
+        let with_wait = |cost: f64, wait: Wait| match wait {
+            Wait::Contact => (2, cost + self.config.passive_contact_cost_m),
+            Wait::InLane => (speed_tier, cost + self.config.lane_wait_cost_m),
+            Wait::Clear => (speed_tier, cost),
+        };
+        let choice = match outcome.hit {
+            // Never meets anything: drive on (standing or backing off: and
+            // wait where it ends up).
+            None => {
+                let progress = search.distance_now - outcome.closest_m[outcome.last];
+                let wait = if standing {
+                    self.waiting_at(outcome.positions[outcome.last], self.steps, search.traffic)
+                } else {
+                    Wait::Clear
+                };
+                let (tier, cost) = with_wait(-progress - 0.01 * v + turn_cost + switch, wait);
+                Some((tier, cost, plan(v, wait == Wait::Clear)))
+            }
+            // Walked into while standing: allowed, at a price.
+            Some((_, speed)) if speed.abs() <= STANDING_M_S => {
+                let progress = search.distance_now - outcome.closest_m[outcome.last];
+                let (tier, cost) = with_wait(-progress + turn_cost + switch, Wait::Contact);
+                Some((tier, cost, plan(v, false)))
+            }
+            // Would meet it while moving: drive on only as far as it can
+            // still stop short, and wait there.
+            Some(_) if !reverse && self.config.stop_short => {
+                self.stop_before_hit(&outcome)
+                    .map(|(k, stand, stand_step)| {
+                        let progress = search.distance_now
+                            - outcome.closest_m[k].min((search.waypoint - stand).norm());
+                        let wait = self.waiting_at(stand, stand_step, search.traffic);
+                        let (tier, cost) =
+                            with_wait(-progress - 0.01 * v + turn_cost + switch, wait);
+                        // From step 0 the stop begins now.
+                        (tier, cost, plan(if k == 0 { 0.0 } else { v }, false))
+                    })
+            }
+            Some(_) => None,
+        };
+        let (tier, cost, chosen) = choice.unwrap_or((3, -hit_s + 0.5 * switch, plan(v, false)));
+        if search.best.is_none_or(|(t, c, _)| (tier, cost) < (t, c)) {
+            search.best = Some((tier, cost, chosen));
+        }
+        Some(chosen)
+    }
+
+    /// Cost of changing from last cycle's choice, less the commitment bonus
+    /// for keeping it: a candidate on the last heading (or standing, after
+    /// standing) gains `commitment_m`; going from forward to backing off or
+    /// back costs it.
+    fn switch_cost(&self, candidate: &Candidate) -> f64 {
+        let commitment = self.config.commitment_m;
+        let reversing = |v: f64| v < 0.0;
+        if self.last_v_m_s != 0.0 && reversing(self.last_v_m_s) != reversing(candidate.v_m_s) {
+            return commitment;
+        }
+        let keeps = match self.last_heading_rad {
+            Some(last) => {
+                candidate.v_m_s > 0.0
+                    && wrap_angle(candidate.heading_rad - last).abs()
+                        < 0.5 * self.config.heading_step_deg.to_radians()
+            }
+            None => candidate.v_m_s <= 0.0 && self.last_v_m_s == 0.0,
+        };
+        if keeps { -commitment } else { 0.0 }
+    }
+
+    /// Keeps the tracks that could come near within the horizon, with the
+    /// first step at which each could.
+    fn load_movers(&mut self, robot: &RobotState, tracks: &[Track], traffic: &Traffic, v_top: f64) {
+        self.movers.clear();
+        let position = robot.pose.position();
+        let horizon = self.steps as f64 * self.config.step_s;
+        let robot_speed = v_top
+            .max(robot.v_m_s.abs())
+            .max(self.config.reverse_speed_m_s);
+        for (index, track) in tracks.iter().enumerate() {
+            let center = Point2::new(track.x_m, track.y_m);
+            let velocity = if track.is_moving() || !track.is_classified() {
+                Vector2::new(track.vx_m_s, track.vy_m_s)
+            } else {
+                Vector2::zeros()
+            };
+            let reach_m = track.radius_m + self.robot.radius_m + self.config.min_clearance_m;
+            let lane = (track.is_moving() || !track.is_classified())
+                .then(|| traffic.lane_of_track(index))
+                .flatten()
+                .map(|index| {
+                    let lane = traffic.lanes()[index];
+                    let along_m = lane.along_m(center);
+                    let signed = velocity.dot(&lane.direction);
+                    let young = track.age_scans < self.min_age_scans || !track.is_moving();
+                    let either_way = young || signed.abs() < 0.5 * lane.speed_m_s;
+                    let speed = lane.speed_m_s.max(velocity.norm());
+                    LaneMotion {
+                        lane,
+                        along_m,
+                        offset: center - lane.point_at(along_m),
+                        speed_m_s: if signed >= 0.0 { speed } else { -speed },
+                        either_way,
+                    }
+                });
+            let speed = lane.map_or(velocity.norm(), |m| m.speed_m_s.abs());
+            let gap = (center - position).norm() - reach_m;
+            let closing = robot_speed + speed + self.config.clearance_growth_m_s;
+            let first_s = (gap / closing).max(0.0);
+            if first_s > horizon {
+                continue;
+            }
+            self.movers.push(Mover {
+                center,
+                velocity,
+                reach_m,
+                first_step: (first_s / self.config.step_s) as usize,
+                lane,
+            });
+        }
+        let growth = self.config.clearance_growth_m_s;
+        for (index, mover) in self.movers.iter().enumerate() {
+            for step in mover.first_step.max(1)..=self.steps {
+                let t = step as f64 * self.config.step_s;
+                self.frames[step * MAX_TRACKS + index] = mover.frame(t, growth);
+            }
+        }
+    }
+
+    /// Keeps the static structure near the robot: the free-space ends that
+    /// are no tracked obstacle, now or predicted.
+    fn load_static_points(
+        &mut self,
+        free_space: &FreeSpace,
+        scan_pose: &Pose2,
+        tracks: &[Track],
+        position: Point2<f64>,
+        v_top: f64,
+    ) {
+        self.static_points.clear();
+        let reach = v_top * self.config.static_horizon_s
+            + v_top * v_top / (2.0 * self.robot.max_accel_m_s2)
+            + self.robot.radius_m
+            + 0.5;
+        let ranges = free_space.ranges();
+        let n = ranges.len();
+        if n == 0 {
+            return;
+        }
+        let stride = n.div_ceil(MAX_STATIC_POINTS).max(1);
+        let sensor = scan_pose.compose(&Pose2::new(
+            f64::from(free_space.sensor_x_m),
+            f64::from(free_space.sensor_y_m),
+            f64::from(free_space.sensor_yaw_rad),
+        ));
+        let limit = f64::from(free_space.range_max_m) * (1.0 - 1e-6);
+        let first = sensor.yaw_rad + f64::from(free_space.angle_min_rad);
+        let increment = f64::from(free_space.angle_increment_rad);
+        // Directions by rotation, with no trigonometry per beam.
+        let (step_sin, step_cos) = (increment * stride as f64).sin_cos();
+        let (mut sin, mut cos) = first.sin_cos();
+        for i in (0..n).step_by(stride) {
+            let direction = Vector2::new(cos, sin);
+            (sin, cos) = (
+                sin * step_cos + cos * step_sin,
+                cos * step_cos - sin * step_sin,
+            );
+            let range = f64::from(ranges[i]);
+            if range >= limit || range > reach + 1.0 {
+                continue;
+            }
+            let point = sensor.position() + direction * range;
+            if (point - position).norm() > reach {
+                continue;
+            }
+            let tracked = tracks.iter().any(|t| {
+                let r = t.radius_m + 0.05;
+                (point - Point2::new(t.x_m, t.y_m)).norm_squared() < r * r
+                    || (point - Point2::new(t.predicted_x_m, t.predicted_y_m)).norm_squared()
+                        < r * r
+            });
+            if !tracked && self.static_points.len() < MAX_STATIC_POINTS {
+                self.static_points.push(point);
+            }
+        }
+    }
+
+    /// How far the robot can drive straight along `heading_rad` from
+    /// `position` before touching static structure, m.
+    fn static_free_distance(&self, position: Point2<f64>, heading_rad: f64) -> f64 {
+        let along = Vector2::new(heading_rad.cos(), heading_rad.sin());
+        let radius = self.robot.radius_m + 0.05;
+        self.static_points
+            .iter()
+            .filter_map(|p| {
+                let d = p - position;
+                let t = d.dot(&along);
+                let lateral = d.x * along.y - d.y * along.x;
+                (t > 0.0 && lateral.abs() < radius)
+                    .then(|| t - (radius * radius - lateral * lateral).sqrt())
+            })
+            .fold(f64::INFINITY, f64::min)
+            .max(0.0)
+    }
+
+    /// Rolls the robot out from `robot` steering towards `heading_rad` at
+    /// `v_m_s` (straight back at `-v_m_s` when `reverse`), with the drive's
+    /// limits, against the movers.
+    fn roll_out(
+        &self,
+        robot: &RobotState,
+        heading_rad: f64,
+        v_m_s: f64,
+        reverse: bool,
+        waypoint: Point2<f64>,
+    ) -> Outcome {
+        let dt = self.config.step_s;
+        let a_dt = self.robot.max_accel_m_s2 * dt;
+        let max_wheel = self.robot.max_wheel_speed_m_s;
+        let base = self.robot.wheel_base_m;
+        let (target_sin, target_cos) = heading_rad.sin_cos();
+        let (mut sin, mut cos) = robot.pose.yaw_rad.sin_cos();
+        let mut x = robot.pose.x_m;
+        let mut y = robot.pose.y_m;
+        // Wheel speeds now, from the forward speed and turn rate.
+        let half_turn = 0.5 * robot.omega_rad_s * base;
+        let mut left = robot.v_m_s - half_turn;
+        let mut right = robot.v_m_s + half_turn;
+        let start = robot.pose.position();
+        let mut closest = (start - waypoint).norm();
+        let mut outcome = Outcome {
+            hit: None,
+            positions: [start; MAX_STEPS + 1],
+            headings: [Vector2::new(cos, sin); MAX_STEPS + 1],
+            speeds: [robot.v_m_s; MAX_STEPS + 1],
+            closest_m: [closest; MAX_STEPS + 1],
+            last: 0,
+        };
+        for step in 1..=self.steps {
+            let (want_left, want_right) = if reverse || v_m_s == 0.0 {
+                (v_m_s, v_m_s)
+            } else {
+                // Eq. 1: phi_err = heading - target, turn term sin(phi_err),
+                // saturated beyond a quarter turn; wheels scaled to the limit.
+                let sin_err = sin * target_cos - cos * target_sin;
+                let cos_err = cos * target_cos + sin * target_sin;
+                let turn = if cos_err < 0.0 {
+                    sin_err.signum()
+                } else {
+                    sin_err
+                };
+                let (l, r) = (v_m_s * (1.0 + turn), v_m_s * (1.0 - turn));
+                let fastest = l.abs().max(r.abs());
+                if fastest > max_wheel {
+                    (l * max_wheel / fastest, r * max_wheel / fastest)
+                } else {
+                    (l, r)
+                }
+            };
+            let new_left = left + (want_left - left).clamp(-a_dt, a_dt);
+            let new_right = right + (want_right - right).clamp(-a_dt, a_dt);
+            let v = 0.25 * (left + new_left + right + new_right);
+            let omega = 0.5 * ((new_right + right) - (new_left + left)) / base;
+            left = new_left;
+            right = new_right;
+            // Midpoint heading for the position, then the heading advances.
+            let half = 0.5 * omega * dt;
+            let (mid_sin, mid_cos) = (sin + cos * half, cos - sin * half);
+            x += v * dt * mid_cos;
+            y += v * dt * mid_sin;
+            let (turn_sin, turn_cos) = small_sin_cos(omega * dt);
+            let (s, c) = (
+                sin * turn_cos + cos * turn_sin,
+                cos * turn_cos - sin * turn_sin,
+            );
+            sin = s;
+            cos = c;
+            let point = Point2::new(x, y);
+            closest = closest.min((point - waypoint).norm());
+            outcome.positions[step] = point;
+            outcome.headings[step] = Vector2::new(cos, sin);
+            outcome.speeds[step] = 0.5 * (left + right);
+            outcome.closest_m[step] = closest;
+            outcome.last = step;
+            if self.touches_any(point, step) {
+                outcome.hit = Some((step, 0.5 * (left + right)));
+                break;
+            }
+        }
+        outcome
+    }
+
+    /// Whether a robot centred at `point` at roll-out step `step` touches a mover.
+    fn touches_any(&self, point: Point2<f64>, step: usize) -> bool {
+        let frames = &self.frames[step * MAX_TRACKS..step * MAX_TRACKS + self.movers.len()];
+        self.movers
+            .iter()
+            .zip(frames)
+            .any(|(mover, frame)| step >= mover.first_step && frame.touches(point))
+    }
+
+    /// For a roll-out that meets a mover while moving: the latest step from
+    /// which the robot can brake and stand before it does (and not touch
+    /// anything while braking), with where it then stands and from which
+    /// step. `None` if even braking at once is too late.
+    fn stop_before_hit(&self, outcome: &Outcome) -> Option<(usize, Point2<f64>, usize)> {
+        let (hit_step, _) = outcome.hit?;
+        let dt = self.config.step_s;
+        let a = self.robot.max_accel_m_s2;
+        for k in (0..hit_step).rev() {
+            let u = outcome.speeds[k].max(0.0);
+            let brake_steps = (u / (a * dt)).ceil() as usize;
+            let stand_step = k + brake_steps;
+            if stand_step + 1 > hit_step && k > 0 {
+                continue;
+            }
+            let heading = outcome.headings[k];
+            let from = outcome.positions[k];
+            // The braking path, step by step.
+            let mut clear = true;
+            for j in 1..=brake_steps {
+                let t = (j as f64 * dt).min(u / a);
+                let travelled = u * t - 0.5 * a * t * t;
+                let step = (k + j).min(self.steps);
+                if self.touches_any(from + heading * travelled, step) {
+                    clear = false;
+                    break;
+                }
+            }
+            if clear {
+                let stand = from + heading * (0.5 * u * u / a);
+                return Some((k, stand, stand_step.min(self.steps)));
+            }
+            if k == 0 {
+                break;
+            }
+        }
+        None
+    }
+
+    /// What waiting at `place` from step `from_step` on would meet: a
+    /// mover predicted to walk into the robot within the horizon, or a known
+    /// lane (or a mover's way for `wait_horizon_s` past the horizon), where
+    /// a walker would come later.
+    fn waiting_at(&self, place: Point2<f64>, from_step: usize, traffic: &Traffic) -> Wait {
+        if (from_step.max(1)..=self.steps).any(|step| self.touches_any(place, step)) {
+            return Wait::Contact;
+        }
+        let t0 = self.steps as f64 * self.config.step_s;
+        let t1 = t0 + self.config.wait_horizon_s;
+        let growth = self.config.clearance_growth_m_s;
+        let in_lane = traffic.blocks(place, self.robot.radius_m, self.config.min_clearance_m)
+            || self
+                .movers
+                .iter()
+                .filter(|m| m.lane.is_none())
+                .any(|mover| {
+                    let from = mover.center + mover.velocity * t0;
+                    let path = mover.velocity * (t1 - t0);
+                    let offset = place - from;
+                    let length_sq = path.norm_squared();
+                    let along = if length_sq > 0.0 {
+                        (offset.dot(&path) / length_sq).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    (offset - path * along).norm() < mover.reach_m + growth * t0
+                });
+        if in_lane { Wait::InLane } else { Wait::Clear }
+    }
+}
+
+/// What a robot waiting somewhere would meet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Wait {
+    /// Nothing.
+    Clear,
+    /// A known lane or a mover's way, later.
+    InLane,
+    /// A mover walking into it within the horizon.
+    Contact,
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Pose2;
+    use crate::supervisor::SupervisorConfig;
+    use ipc_types::{TRACK_CLASSIFIED, TRACK_MOVING, TRACK_SEEN, Zeroable};
 
     fn track(x: f64, y: f64, vx: f64, vy: f64) -> Track {
         Track {
@@ -163,12 +1110,12 @@ mod tests {
             vx_m_s: vx,
             vy_m_s: vy,
             radius_m: 0.25,
+            age_scans: 100,
+            flags: TRACK_MOVING | TRACK_SEEN | TRACK_CLASSIFIED,
+            predicted_x_m: x + vx * 0.05,
+            predicted_y_m: y + vy * 0.05,
             ..Track::default()
         }
-    }
-
-    fn check() -> CrossingCheck {
-        CrossingCheck::new(CrossingConfig::default(), &RobotParams::default())
     }
 
     fn robot(v: f64) -> RobotState {
@@ -179,37 +1126,57 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_clear_road_keeps_the_full_speed() {
-        let v = check().speed(&robot(0.5), Vector2::x(), 0.7, &[track(0.0, 3.0, 0.5, 0.0)]);
-        assert_eq!(v, 0.7);
+    fn open_space() -> FreeSpace {
+        let mut fs = FreeSpace::zeroed();
+        fs.beam_count = 360;
+        fs.angle_min_rad = -std::f32::consts::PI;
+        fs.angle_increment_rad = std::f32::consts::TAU / 360.0;
+        fs.range_max_m = 8.0;
+        fs.free_range_m[..360].fill(8.0);
+        fs
+    }
+
+    fn plan(robot: &RobotState, tracks: &[Track], v_pref: f64) -> Plan {
+        let params = RobotParams::default();
+        let config = SupervisorConfig::default();
+        let traffic = Traffic::new(config.traffic_params());
+        let mut supervisor = Supervisor::new(config, &params);
+        supervisor.update(tracks, &traffic);
+        let mut crossing = Crossing::new(CrossingConfig::default(), &params, 4);
+        let goal = Point2::new(6.0, 0.0);
+        crossing.plan(
+            robot,
+            tracks,
+            &open_space(),
+            &robot.pose,
+            goal,
+            Some(goal),
+            v_pref,
+            0.7,
+            &supervisor,
+            &traffic,
+        )
     }
 
     #[test]
-    fn a_walker_about_to_cross_ahead_makes_the_robot_wait_before_its_lane() {
-        // Crossing 1.5 m ahead from the right at 0.5 m/s: at full speed the
-        // robot would meet it; standing still it would not.
-        let walker = track(1.5, -1.5, 0.0, 0.5);
-        let v = check().speed(&robot(0.0), Vector2::x(), 0.7, &[walker]);
-        assert!(v < 0.7, "{v}");
-        let clearance = check().min_clearance(&robot(0.0), Vector2::x(), v, &[walker]);
-        assert!(clearance >= 0.1, "{clearance}");
+    fn a_clear_road_keeps_the_paper_choice() {
+        let p = plan(&robot(0.5), &[track(0.0, 3.0, 0.5, 0.0)], 0.7);
+        assert!(p.nominal && p.clear, "{p:?}");
+        assert_eq!(p.v_m_s, 0.7);
     }
 
     #[test]
-    fn a_walker_coming_at_a_standing_robot_makes_it_move_away() {
-        // From behind, straight at the robot: standing still is not clear.
-        let walker = track(-1.0, 0.0, 0.8, 0.0);
-        let v = check().speed(&robot(0.0), Vector2::x(), 0.7, &[walker]);
-        assert!(v > 0.0, "{v}");
+    fn a_robot_waits_before_the_lane_of_a_walker_about_to_cross() {
+        // Crossing 1.2 m ahead from the right at 0.8 m/s.
+        let p = plan(&robot(0.0), &[track(1.2, -1.0, 0.0, 0.8)], 0.7);
+        assert!(p.clear, "{p:?}");
+        assert!(p.v_m_s < 0.7, "{p:?}");
     }
 
     #[test]
-    fn the_check_switched_off_passes_the_speed_through() {
-        let mut config = CrossingConfig::default();
-        config.enabled = false;
-        let check = CrossingCheck::new(config, &RobotParams::default());
-        let v = check.speed(&robot(0.0), Vector2::x(), 0.4, &[track(0.5, 0.0, 0.0, 0.0)]);
-        assert_eq!(v, 0.4);
+    fn a_robot_standing_in_a_walkers_way_gets_out_of_it() {
+        // Coming straight from the left at 1 m/s; standing still is a hit.
+        let p = plan(&robot(0.0), &[track(0.0, 2.0, 0.0, -1.0)], 0.0);
+        assert!(p.v_m_s != 0.0, "{p:?}");
     }
 }

@@ -88,9 +88,39 @@ pub fn wrap_angle(angle_rad: f64) -> f64 {
     }
 }
 
+/// `sin` and `cos` of an angle of at most a quarter turn or so (one
+/// roll-out step of turning), by their Taylor series to the 11th and 10th
+/// powers: within 1e-6 up to 1.6 rad, and much cheaper than the library's.
+pub fn small_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() > 1.6 {
+        return x.sin_cos();
+    }
+    let x2 = x * x;
+    let sin = x
+        * (1.0
+            - x2 / 6.0
+                * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (1.0 - x2 / 110.0)))));
+    let cos = 1.0
+        - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))));
+    (sin, cos)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_small_angle_sine_and_cosine_match_the_library() {
+        for k in -40..=40 {
+            let x = f64::from(k) * 0.04;
+            let (s, c) = small_sin_cos(x);
+            assert!(
+                (s - x.sin()).abs() < 1e-6 && (c - x.cos()).abs() < 1e-6,
+                "{x}"
+            );
+        }
+    }
+
     use std::f64::consts::PI;
 
     #[test]

@@ -5,8 +5,13 @@
 //! - [`fuzzy`]: a general Sugeno engine whose default rule base is the
 //!   paper's (section 2);
 //! - [`supervisor`]: the stopping-distance speed cap (section 2b);
-//! - [`crossing`]: a look-ahead that keeps the robot out of walkers' lanes
+//! - [`crossing`]: the crossing planner: candidate motions rolled out
+//!   against the predicted traffic, so the robot crosses behind walkers,
+//!   goes round them or waits outside their lanes (beyond SPEC.md);
+//! - [`traffic`]: lane memory: where moving obstacles walk back and forth
 //!   (beyond SPEC.md);
+//! - [`route`]: detours round the ends of the lanes in the way (beyond
+//!   SPEC.md);
 //! - [`steering`] and [`path`]: local target and Eq. 1 (section 3);
 //! - [`velocity`]: the fuzzy velocity controller stage built from those;
 //! - [`pipeline`]: both stages in one call, and [`pipeline::ControllerConfig`],
@@ -55,7 +60,9 @@ pub mod odometry;
 pub mod path;
 pub mod pipeline;
 pub mod robot;
+pub mod route;
 pub mod steering;
 pub mod supervisor;
 pub mod tracking;
+pub mod traffic;
 pub mod velocity;

@@ -178,12 +178,40 @@ impl Steering {
             if chord <= needed_chord {
                 continue;
             }
-            let candidates = if gap.len > 2 * inset_beams {
-                inset_beams..gap.len - inset_beams
+            let (low, high) = if gap.len > 2 * inset_beams {
+                (inset_beams, gap.len - inset_beams)
             } else {
-                gap.len / 2..gap.len / 2 + 1
+                (gap.len / 2, gap.len / 2 + 1)
             };
-            for offset in candidates {
+            // The cost grows with the angle between a gap point's bearing
+            // and the waypoint's (both its terms do), so over a run of beams
+            // it is least at the beam nearest that bearing or at an end of
+            // the run: only those are priced.
+            let (start_bearing, _) = beams.direction(gap.start);
+            let beams_per_turn = TAU / beams.increment_abs;
+            let nearest = wrap_angle(waypoint_bearing - start_bearing) / beams.increment_rad;
+            let clamp = |x: f64| -> usize {
+                if x <= low as f64 {
+                    low
+                } else if x >= (high - 1) as f64 {
+                    high - 1
+                } else {
+                    x as usize
+                }
+            };
+            let mut offsets = [low, high - 1, 0, 0, 0, 0, 0, 0];
+            for (k, fractional) in [nearest, nearest + beams_per_turn, nearest - beams_per_turn]
+                .into_iter()
+                .enumerate()
+            {
+                offsets[2 + 2 * k] = clamp(fractional.floor());
+                offsets[3 + 2 * k] = clamp(fractional.ceil());
+            }
+            offsets.sort_unstable();
+            for (i, &offset) in offsets.iter().enumerate() {
+                if i > 0 && offsets[i - 1] == offset {
+                    continue;
+                }
                 let beam = (gap.start + offset) % beams.count;
                 let (bearing, direction) = beams.direction(beam);
                 let point = sensor + direction * depth;
@@ -375,6 +403,74 @@ mod tests {
                 len: 350
             }]
         );
+    }
+
+    /// The gap point by pricing every beam of every gap, as SPEC.md words it.
+    fn brute_force_gap_point(
+        steering: &Steering,
+        beams: &Beams,
+        waypoint_base: Point2<f64>,
+    ) -> Option<Point2<f64>> {
+        let depth = steering.config.gap_depth_m;
+        let half_width = steering.half_width_m();
+        let inset_beams =
+            ((half_width / depth).min(1.0).asin() / beams.increment_abs).ceil() as usize;
+        let sensor = beams.sensor_origin;
+        let to_waypoint = waypoint_base - sensor;
+        let waypoint_bearing = to_waypoint.y.atan2(to_waypoint.x);
+        let mut best: Option<(f64, Point2<f64>)> = None;
+        for gap in beams.gaps(depth) {
+            let width_rad = gap.len as f64 * beams.increment_abs;
+            if 2.0 * depth * (width_rad.min(PI) / 2.0).sin() <= 2.0 * half_width {
+                continue;
+            }
+            let candidates = if gap.len > 2 * inset_beams {
+                inset_beams..gap.len - inset_beams
+            } else {
+                gap.len / 2..gap.len / 2 + 1
+            };
+            for offset in candidates {
+                let (bearing, direction) = beams.direction((gap.start + offset) % beams.count);
+                let point = sensor + direction * depth;
+                let cost = wrap_angle(bearing - waypoint_bearing).abs()
+                    + steering.config.w_dist_rad_per_m * (point - waypoint_base).norm();
+                if best.is_none_or(|(c, _)| cost < c) {
+                    best = Some((cost, point));
+                }
+            }
+        }
+        best.map(|(_, point)| point)
+    }
+
+    #[test]
+    fn pricing_only_the_nearest_beams_finds_the_same_gap_point_as_pricing_all() {
+        let steering = Steering::new(SteeringConfig::default(), RobotParams::default());
+        let mut seed = 12345u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as f64 / (1u64 << 31) as f64
+        };
+        for _ in 0..300 {
+            let mut fs = open_space(8.0);
+            for _ in 0..(next() * 6.0) as usize {
+                let from = (next() * 360.0) as usize;
+                let len = 1 + (next() * 60.0) as usize;
+                let range = (0.3 + next() * 3.0) as f32;
+                for k in from..from + len {
+                    fs.free_range_m[k % 360] = range;
+                }
+            }
+            let beams = Beams::new(&fs);
+            let angle = next() * TAU;
+            let distance = 0.5 + next() * 6.0;
+            let waypoint = Point2::new(distance * angle.cos(), distance * angle.sin());
+            assert_eq!(
+                steering.best_gap_point(&beams, waypoint),
+                brute_force_gap_point(&steering, &beams, waypoint)
+            );
+        }
     }
 
     #[test]

@@ -1,27 +1,52 @@
-//! The safety supervisor (SPEC.md section 2b, beyond the paper): a speed cap
-//! from which the robot can still stop before any tracked obstacle reaches it.
+//! The safety supervisor (SPEC.md section 2b, beyond the paper): only speeds
+//! from which the robot can still stop before any tracked obstacle could
+//! reach it.
 //!
-//! For every track, the largest speed `v` with
-//! `clearance > v*t_r + v^2/(2*a_brake) + v_obs*(t_r + v/a_brake)`,
-//! where `t_r` is the reaction time, `a_brake` the braking deceleration and
-//! `v_obs` the speed the obstacle could have towards the robot. The fuzzy
-//! speed then passes through `min(v_fuzzy, v_cap)`.
+//! This is passive safety: if a contact comes, the robot is standing when it
+//! does (SPEC.md section 4 counts that as the obstacle's doing). A speed `v`
+//! is safe when the robot, holding `v` for the reaction time `t_r` and then
+//! braking at `a_brake`, stays clear of every place each obstacle could be
+//! at each instant of that manoeuvre. Where an obstacle could be is its
+//! *reach*, one of three models ([`ObstacleSpeed`]):
+//!
+//! - `worst-case` (SPEC.md): a disc growing at `v_obs_max` in every
+//!   direction for every moving track;
+//! - `estimated`: the same disc growing at the track's estimated speed plus
+//!   `speed_margin_m_s`;
+//! - `predicted` (the default): a capsule along the track's line of travel:
+//!   it may keep going at its estimated speed or turn back at any moment
+//!   (walkers on straight paths reverse without warning), and it widens at
+//!   `speed_margin_m_s` for the error in speed and heading. An obstacle
+//!   cannot be anywhere in a 1.5 m/s disc at once; along its line, it can.
+//!
+//! For the disc models the bound has the closed form of SPEC.md 2b,
+//! `clearance > v*t_r + v^2/(2*a_brake) + v_obs*(t_r + v/a_brake)`; the
+//! capsule is checked at instants of the manoeuvre. Tracks too young to have
+//! a velocity, and (with `unclassified_as_moving`) tracks not yet seen whole
+//! for a motion window with no usable velocity, get the worst-case disc;
+//! stationary tracks stand still.
 
 use ipc_types::{Track, TrackedObstacles};
-use nalgebra::Point2;
+use nalgebra::{Point2, Vector2};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{InvalidValue, check_positive, check_range};
+use crate::geometry::{RobotState, small_sin_cos};
 use crate::robot::RobotParams;
+use crate::traffic::{Lane, Traffic, TrafficParams};
 
-/// The speed a supervisor assumes for a moving obstacle.
+/// Where a supervisor assumes a moving obstacle could go.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ObstacleSpeed {
-    /// `v_obs_max_m_s` for every moving track (SPEC.md section 2b).
+    /// Anywhere within `v_obs_max_m_s` of where it is (SPEC.md section 2b).
     WorstCase,
-    /// The track's estimated speed plus `speed_margin_m_s`, at most `v_obs_max_m_s`.
+    /// Anywhere within its estimated speed plus `speed_margin_m_s` (at most
+    /// `v_obs_max_m_s`).
     Estimated,
+    /// Along its line of travel, either way, at its estimated speed, widening
+    /// at `speed_margin_m_s`.
+    Predicted,
 }
 
 /// Section `[supervisor]` of the controller configuration.
@@ -36,18 +61,33 @@ pub struct SupervisorConfig {
     pub brake_decel_m_s2: f64,
     /// Speed a moving obstacle may have towards the robot, worst case, m/s.
     pub v_obs_max_m_s: f64,
-    /// How fast a classified moving obstacle may come at the robot: the
-    /// worst case `v_obs_max_m_s` (SPEC.md), or its estimated speed plus
-    /// `speed_margin_m_s` (never more than the worst case). Either way a
-    /// track may turn: the bound is on its speed in any direction.
+    /// Where a classified moving obstacle may go (see [`ObstacleSpeed`]).
     pub obstacle_speed: ObstacleSpeed,
-    /// Margin over the estimated speed for `obstacle_speed = "estimated"`, m/s.
+    /// Error allowed on an estimated velocity, m/s: added to the speed of
+    /// the `estimated` disc, and the rate at which the `predicted` capsule
+    /// widens.
     pub speed_margin_m_s: f64,
     /// Whether tracks not yet classified (not yet seen whole for a motion
     /// window) count as moving; `false` trusts the classification at once.
     pub unclassified_as_moving: bool,
+    /// Scans a track must have been followed before its velocity is used;
+    /// a younger track that may be moving gets the worst-case disc.
+    pub min_track_age_scans: u32,
     /// Clearance kept even when stopped, m.
     pub standoff_m: f64,
+    /// Whether lanes are learnt (see [`crate::traffic`]): a track on a known
+    /// lane moves along it, turning back at the ends seen, even when it is
+    /// too young to have a velocity of its own.
+    pub lanes: bool,
+    /// A track belongs to a lane within this distance of its line, m.
+    pub lane_width_m: f64,
+    /// ... and within this angle of its direction, degrees.
+    pub lane_angle_deg: f64,
+    /// A lane not seen for this long is forgotten, s.
+    pub lane_memory_s: f64,
+    /// How far a lane is taken to go on beyond the stretch seen where
+    /// nobody was seen to turn back, m.
+    pub lane_extension_m: f64,
     /// When more than this share of a scan's beams read closer than the
     /// sensor can measure, something covers the sensor and the robot holds.
     pub max_near_fraction: f64,
@@ -60,23 +100,59 @@ impl Default for SupervisorConfig {
             reaction_time_s: 0.1,
             brake_decel_m_s2: 0.0,
             v_obs_max_m_s: 1.5,
-            obstacle_speed: ObstacleSpeed::WorstCase,
-            speed_margin_m_s: 0.5,
+            obstacle_speed: ObstacleSpeed::Predicted,
+            speed_margin_m_s: 0.3,
             unclassified_as_moving: true,
+            min_track_age_scans: 4,
             standoff_m: 0.0,
+            lanes: true,
+            lane_width_m: 0.3,
+            lane_angle_deg: 20.0,
+            lane_memory_s: 30.0,
+            lane_extension_m: 1.0,
             max_near_fraction: 0.25,
         }
     }
 }
 
 impl SupervisorConfig {
+    /// The lane memory's parameters.
+    pub fn traffic_params(&self) -> TrafficParams {
+        TrafficParams {
+            enabled: self.lanes,
+            lane_width_m: self.lane_width_m,
+            lane_angle_rad: self.lane_angle_deg.to_radians(),
+            min_speed_m_s: 0.2,
+            min_age_scans: self.min_track_age_scans.max(6),
+            memory_s: self.lane_memory_s,
+            extension_m: self.lane_extension_m,
+        }
+    }
+
     /// Checks every field; `prefix` is the keys' dotted path.
     pub fn validate(&self, prefix: &str) -> Result<(), InvalidValue> {
         check_positive(prefix, "reaction_time_s", self.reaction_time_s, 5.0)?;
         check_range(prefix, "brake_decel_m_s2", self.brake_decel_m_s2, 0.0, 50.0)?;
         check_range(prefix, "v_obs_max_m_s", self.v_obs_max_m_s, 0.0, 20.0)?;
         check_range(prefix, "speed_margin_m_s", self.speed_margin_m_s, 0.0, 20.0)?;
+        check_range(
+            prefix,
+            "min_track_age_scans",
+            self.min_track_age_scans,
+            0,
+            1000,
+        )?;
         check_range(prefix, "standoff_m", self.standoff_m, 0.0, 5.0)?;
+        check_positive(prefix, "lane_width_m", self.lane_width_m, 5.0)?;
+        check_range(prefix, "lane_angle_deg", self.lane_angle_deg, 0.0, 90.0)?;
+        check_range(prefix, "lane_memory_s", self.lane_memory_s, 0.0, 3600.0)?;
+        check_range(
+            prefix,
+            "lane_extension_m",
+            self.lane_extension_m,
+            0.0,
+            100.0,
+        )?;
         check_range(
             prefix,
             "max_near_fraction",
@@ -87,12 +163,144 @@ impl SupervisorConfig {
     }
 }
 
-/// Computes the speed cap from the tracks.
+/// Below this forward speed the robot stands (SPEC.md section 4), m/s.
+pub const STANDING_M_S: f64 = 0.02;
+/// Time step of the braking path, s.
+const BRAKE_SAMPLE_S: f64 = 0.05;
+/// Most samples of a braking path: enough to stop from any wheel speed the
+/// drive allows at any braking deceleration and reaction time it validates.
+const BRAKE_SAMPLES: usize = 128;
+
+/// How far an obstacle may get from where it is now (see [`ObstacleSpeed`]):
+/// its centre stays on a stretch of a line through `center` that grows at
+/// `forward_m_s` ahead (up to `forward_limit_m`) and at `back_m_s` behind
+/// (once it has had time to walk `back_delay_m` first: to an end where it
+/// turns, and back), its radius growing at `growth_m_s`. A disc has neither.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reach {
+    /// Centre now, m.
+    pub center: Point2<f64>,
+    /// Radius now, m.
+    pub radius_m: f64,
+    /// Unit direction of travel (zero for a disc).
+    pub direction: Vector2<f64>,
+    /// Speed ahead, m/s.
+    pub forward_m_s: f64,
+    /// Farthest ahead it can get, m (infinite if no end is known).
+    pub forward_limit_m: f64,
+    /// Speed back (after turning), m/s.
+    pub back_m_s: f64,
+    /// Distance it walks before it can be coming back past `center`, m
+    /// (twice the way to an end seen ahead; 0 when it may turn at once).
+    pub back_delay_m: f64,
+    /// Rate at which the radius grows, m/s.
+    pub growth_m_s: f64,
+}
+
+impl Reach {
+    /// A disc growing at `growth_m_s`.
+    pub fn disc(center: Point2<f64>, radius_m: f64, growth_m_s: f64) -> Self {
+        Self {
+            center,
+            radius_m,
+            direction: Vector2::zeros(),
+            forward_m_s: 0.0,
+            forward_limit_m: f64::INFINITY,
+            back_m_s: 0.0,
+            back_delay_m: 0.0,
+            growth_m_s,
+        }
+    }
+
+    /// Along the line `direction` either way at `speed_m_s`, turning at once.
+    pub fn line(
+        center: Point2<f64>,
+        radius_m: f64,
+        direction: Vector2<f64>,
+        speed_m_s: f64,
+        growth_m_s: f64,
+    ) -> Self {
+        Self {
+            center,
+            radius_m,
+            direction,
+            forward_m_s: speed_m_s,
+            forward_limit_m: f64::INFINITY,
+            back_m_s: speed_m_s,
+            back_delay_m: 0.0,
+            growth_m_s,
+        }
+    }
+
+    /// Fastest the reach can grow towards anything, m/s.
+    pub fn top_speed_m_s(&self) -> f64 {
+        self.forward_m_s.max(self.back_m_s) + self.growth_m_s
+    }
+
+    /// Distance from `point` to the nearest place the obstacle's surface may
+    /// be `t_s` from now (negative inside), m.
+    pub fn clearance_at(&self, point: Point2<f64>, t_s: f64) -> f64 {
+        let offset = point - self.center;
+        let ahead = (self.forward_m_s * t_s).min(self.forward_limit_m);
+        let behind = (self.back_m_s * t_s - self.back_delay_m).max(0.0);
+        let along = offset.dot(&self.direction).clamp(-behind, ahead);
+        (offset - self.direction * along).norm() - self.radius_m - self.growth_m_s * t_s
+    }
+}
+
+/// The reach of a walker on `lane`: along the lane at the faster of its own
+/// and the lane's speed. With a trustworthy direction (an old track moving
+/// along the lane) it goes ahead, turning back only at an end seen (if
+/// any); a young one may go either way at once.
+fn lane_reach(lane: &Lane, track: &Track, margin_m_s: f64, v_max_m_s: f64, young: bool) -> Reach {
+    let center = Point2::new(track.x_m, track.y_m);
+    let velocity = Vector2::new(track.vx_m_s, track.vy_m_s);
+    let signed = velocity.dot(&lane.direction);
+    let speed = lane.speed_m_s.max(velocity.norm()).min(v_max_m_s);
+    let steady = !young && track.is_moving() && signed.abs() >= 0.5 * lane.speed_m_s;
+    if !steady {
+        return Reach::line(center, track.radius_m, lane.direction, speed, margin_m_s);
+    }
+    let direction = if signed >= 0.0 {
+        lane.direction
+    } else {
+        -lane.direction
+    };
+    let along = lane.along_m(center);
+    let (to_end_m, end_seen) = if signed >= 0.0 {
+        (lane.high_m - along, lane.high_confirmed)
+    } else {
+        (along - lane.low_m, lane.low_confirmed)
+    };
+    // It turns back at the end seen ahead (give or take where exactly that
+    // is), so it cannot come back past here before it has been there.
+    const END_MARGIN_M: f64 = 0.2;
+    let back_delay_m = if end_seen {
+        2.0 * (to_end_m - END_MARGIN_M).max(0.0)
+    } else {
+        0.0
+    };
+    Reach {
+        center,
+        radius_m: track.radius_m,
+        direction,
+        forward_m_s: speed,
+        forward_limit_m: f64::INFINITY,
+        back_m_s: speed,
+        back_delay_m,
+        growth_m_s: margin_m_s,
+    }
+}
+
+/// The speeds the supervisor allows.
 #[derive(Debug, Clone)]
 pub struct Supervisor {
     config: SupervisorConfig,
     robot_radius_m: f64,
+    wheel_base_m: f64,
     brake_decel_m_s2: f64,
+    /// This cycle's reach of every track, in track order.
+    reach: Vec<Reach>,
 }
 
 impl Supervisor {
@@ -106,7 +314,9 @@ impl Supervisor {
         Self {
             config,
             robot_radius_m: robot.radius_m,
+            wheel_base_m: robot.wheel_base_m,
             brake_decel_m_s2,
+            reach: Vec::with_capacity(ipc_types::MAX_TRACKS),
         }
     }
 
@@ -123,42 +333,207 @@ impl Supervisor {
         f64::from(perception.near_beams) > self.config.max_near_fraction * f64::from(beams)
     }
 
-    /// The speed cap, m/s: infinite when the supervisor is off or nothing is
-    /// tracked, 0 when an obstacle is already too close.
+    /// Where `track` may get to, by the configured model, knowing the lanes
+    /// of `traffic`.
+    pub fn reach(&self, track: &Track, traffic: &Traffic) -> Reach {
+        self.reach_on(track, traffic, traffic.lane_of(track))
+    }
+
+    /// [`Supervisor::reach`] with the track's lane already found.
+    fn reach_on(&self, track: &Track, traffic: &Traffic, lane: Option<usize>) -> Reach {
+        let center = Point2::new(track.x_m, track.y_m);
+        let velocity = Vector2::new(track.vx_m_s, track.vy_m_s);
+        let speed = velocity.norm();
+        let radius = track.radius_m;
+        let young = track.age_scans < self.config.min_track_age_scans;
+        let unproven = self.config.unclassified_as_moving && !track.is_classified();
+        if !track.is_moving() && !unproven {
+            return Reach::disc(center, radius, 0.0);
+        }
+        let margin = self.config.speed_margin_m_s;
+        let v_max = self.config.v_obs_max_m_s;
+        match self.config.obstacle_speed {
+            ObstacleSpeed::WorstCase => Reach::disc(center, radius, v_max),
+            _ if young && lane.is_none() => Reach::disc(center, radius, v_max),
+            ObstacleSpeed::Estimated => Reach::disc(center, radius, (speed + margin).min(v_max)),
+            ObstacleSpeed::Predicted => match lane {
+                Some(index) => {
+                    let lane = &traffic.lanes()[index];
+                    lane_reach(lane, track, margin, v_max, young)
+                }
+                None => match velocity.try_normalize(1e-9) {
+                    Some(direction) => {
+                        Reach::line(center, radius, direction, speed.min(v_max), margin)
+                    }
+                    None => Reach::disc(center, radius, margin),
+                },
+            },
+        }
+    }
+
+    /// Computes this cycle's reach of every track (`traffic` updated with
+    /// the same tracks); call before [`Supervisor::is_safe`].
+    pub fn update(&mut self, tracks: &[Track], traffic: &Traffic) {
+        self.reach.clear();
+        for (index, track) in tracks.iter().enumerate() {
+            let reach = self.reach_on(track, traffic, traffic.lane_of_track(index));
+            self.reach.push(reach);
+        }
+    }
+
+    /// The reach of every track, as computed by the last [`Supervisor::update`].
+    pub fn reaches(&self) -> &[Reach] {
+        &self.reach
+    }
+
+    /// Whether commanding the signed speed `v_m_s` along the robot's heading
+    /// is safe: holding it for the reaction time, then braking, keeps the
+    /// robot clear of every reach of the last [`Supervisor::update`] until
+    /// it stands. Always true when the supervisor is off.
+    pub fn is_safe(&self, robot: &RobotState, v_m_s: f64) -> bool {
+        if !self.config.enabled {
+            return true;
+        }
+        let (times, positions, count) = self.braking_path(robot, v_m_s);
+        let stop_s = times[count - 1];
+        let start = robot.pose.position();
+        let max_travel = positions[..count]
+            .iter()
+            .map(|p| (p - start).norm())
+            .fold(0.0, f64::max);
+        let reach_robot = self.robot_radius_m + self.config.standoff_m;
+        for reach in &self.reach {
+            // Skip what cannot get near during the manoeuvre.
+            let far = (reach.center - start).norm()
+                - reach.radius_m
+                - reach_robot
+                - max_travel
+                - reach.top_speed_m_s() * stop_s;
+            if far > 0.0 {
+                continue;
+            }
+            for (&t, &position) in times[..count].iter().zip(&positions[..count]) {
+                if reach.clearance_at(position, t) <= reach_robot {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// The robot's path when it holds the signed speed `v_m_s` for the
+    /// reaction time and then brakes until it stands (forward speed at most
+    /// [`STANDING_M_S`]): times and positions, every [`BRAKE_SAMPLE_S`], and
+    /// how many. Each wheel changes speed at `a_brake` at most, so a robot
+    /// braking out of a turn takes as long as its faster wheel, and it
+    /// keeps turning on the way.
+    fn braking_path(
+        &self,
+        robot: &RobotState,
+        v_m_s: f64,
+    ) -> ([f64; BRAKE_SAMPLES], [Point2<f64>; BRAKE_SAMPLES], usize) {
+        let t_r = self.config.reaction_time_s;
+        let dt = BRAKE_SAMPLE_S;
+        let a_dt = self.brake_decel_m_s2 * dt;
+        let base = self.wheel_base_m;
+        let half_turn = 0.5 * robot.omega_rad_s * base;
+        let (mut left, mut right) = (robot.v_m_s - half_turn, robot.v_m_s + half_turn);
+        let (mut sin, mut cos) = robot.pose.yaw_rad.sin_cos();
+        let mut position = robot.pose.position();
+        let mut times = [0.0; BRAKE_SAMPLES];
+        let mut positions = [position; BRAKE_SAMPLES];
+        let mut count = 1;
+        let mut t = 0.0;
+        while count < BRAKE_SAMPLES {
+            let holding = t < t_r - 1e-9;
+            if !holding && (0.5 * (left + right)).abs() <= STANDING_M_S {
+                break;
+            }
+            let target = if holding { v_m_s } else { 0.0 };
+            let new_left = left + (target - left).clamp(-a_dt, a_dt);
+            let new_right = right + (target - right).clamp(-a_dt, a_dt);
+            let v = 0.25 * (left + new_left + right + new_right);
+            let omega = 0.5 * ((new_right + right) - (new_left + left)) / base;
+            (left, right) = (new_left, new_right);
+            let half = 0.5 * omega * dt;
+            position += Vector2::new(cos - sin * half, sin + cos * half) * (v * dt);
+            let (turn_sin, turn_cos) = small_sin_cos(omega * dt);
+            (sin, cos) = (
+                sin * turn_cos + cos * turn_sin,
+                cos * turn_cos - sin * turn_sin,
+            );
+            t += dt;
+            times[count] = t;
+            positions[count] = position;
+            count += 1;
+        }
+        (times, positions, count)
+    }
+
+    /// The largest forward speed, at most `v_max_m_s`, that
+    /// [`Supervisor::is_safe`] allows, to the nearest of `steps` equal steps
+    /// (0 when none is safe); infinite when the supervisor is off.
+    pub fn forward_cap(&self, robot: &RobotState, v_max_m_s: f64, steps: u32) -> f64 {
+        if !self.config.enabled {
+            return f64::INFINITY;
+        }
+        (0..=steps)
+            .rev()
+            .map(|k| v_max_m_s * f64::from(k) / f64::from(steps.max(1)))
+            .find(|&v| self.is_safe(robot, v))
+            .unwrap_or(0.0)
+    }
+
+    /// The largest speed up to `v_max_m_s` the supervisor allows straight
+    /// ahead, m/s (`v_max_m_s` itself when it is off): SPEC.md 2b's closed
+    /// form for the disc models, the capsule checked by bisection for
+    /// `predicted`. [`Supervisor::update`] must have seen `tracks`.
+    pub fn cap(&self, robot: &RobotState, tracks: &[Track], v_max_m_s: f64) -> f64 {
+        if !self.config.enabled {
+            return v_max_m_s;
+        }
+        match self.config.obstacle_speed {
+            ObstacleSpeed::WorstCase | ObstacleSpeed::Estimated => {
+                self.speed_cap(robot.pose.position(), tracks).min(v_max_m_s)
+            }
+            ObstacleSpeed::Predicted => {
+                if self.is_safe(robot, v_max_m_s) {
+                    return v_max_m_s;
+                }
+                let (mut low, mut high) = (0.0, v_max_m_s);
+                for _ in 0..6 {
+                    let mid = 0.5 * (low + high);
+                    if self.is_safe(robot, mid) {
+                        low = mid;
+                    } else {
+                        high = mid;
+                    }
+                }
+                low
+            }
+        }
+    }
+
+    /// The speed cap of SPEC.md 2b in its closed form for the disc models, m/s:
+    /// infinite when the supervisor is off or nothing is tracked, 0 when an
+    /// obstacle is already too close. Uses the disc of [`Supervisor::reach`]
+    /// (a line counts as a disc growing at its top speed); [`Supervisor::update`]
+    /// must have seen `tracks`.
     pub fn speed_cap(&self, robot_position: Point2<f64>, tracks: &[Track]) -> f64 {
         if !self.config.enabled {
             return f64::INFINITY;
         }
         tracks
             .iter()
-            .map(|track| {
-                let center = Point2::new(track.x_m, track.y_m);
-                let clearance = (center - robot_position).norm()
+            .zip(&self.reach)
+            .map(|(_, reach)| {
+                let clearance = (reach.center - robot_position).norm()
                     - self.robot_radius_m
-                    - track.radius_m
+                    - reach.radius_m
                     - self.config.standoff_m;
-                let unproven = self.config.unclassified_as_moving && !track.is_classified();
-                let v_obs = if unproven {
-                    self.config.v_obs_max_m_s
-                } else if track.is_moving() {
-                    self.moving_speed(track)
-                } else {
-                    0.0
-                };
-                self.cap_for(clearance, v_obs)
+                self.cap_for(clearance, reach.top_speed_m_s())
             })
             .fold(f64::INFINITY, f64::min)
-    }
-
-    /// The speed a classified moving track may come at the robot with, m/s.
-    fn moving_speed(&self, track: &Track) -> f64 {
-        match self.config.obstacle_speed {
-            ObstacleSpeed::WorstCase => self.config.v_obs_max_m_s,
-            ObstacleSpeed::Estimated => {
-                let estimated = track.vx_m_s.hypot(track.vy_m_s);
-                (estimated + self.config.speed_margin_m_s).min(self.config.v_obs_max_m_s)
-            }
-        }
     }
 
     /// The largest `v >= 0` with `clearance > v*t + v^2/(2a) + v_obs*(t + v/a)`.
@@ -181,9 +556,36 @@ impl Supervisor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::Pose2;
+    use ipc_types::{TRACK_CLASSIFIED, TRACK_MOVING, TRACK_SEEN};
 
     fn supervisor() -> Supervisor {
         Supervisor::new(SupervisorConfig::default(), &RobotParams::default())
+    }
+
+    fn no_lanes() -> Traffic {
+        Traffic::new(SupervisorConfig::default().traffic_params())
+    }
+
+    fn walker(x: f64, y: f64, vx: f64, vy: f64) -> Track {
+        Track {
+            x_m: x,
+            y_m: y,
+            vx_m_s: vx,
+            vy_m_s: vy,
+            radius_m: 0.25,
+            age_scans: 50,
+            flags: TRACK_MOVING | TRACK_SEEN | TRACK_CLASSIFIED,
+            ..Track::default()
+        }
+    }
+
+    fn robot(v: f64) -> RobotState {
+        RobotState {
+            pose: Pose2::default(),
+            v_m_s: v,
+            omega_rad_s: 0.0,
+        }
     }
 
     #[test]
@@ -200,5 +602,56 @@ mod tests {
         assert_eq!(supervisor().cap_for(0.1, 1.5), 0.0);
         assert_eq!(supervisor().cap_for(-0.3, 0.0), 0.0);
         assert_eq!(supervisor().cap_for(f64::NAN, 0.0), 0.0);
+    }
+
+    #[test]
+    fn a_walker_passing_beside_the_line_does_not_stop_the_robot() {
+        // 1.2 m to the left, walking parallel at 1.5 m/s: its line never comes near.
+        let mut s = supervisor();
+        s.update(&[walker(0.5, 1.2, 1.5, 0.0)], &no_lanes());
+        assert!(s.is_safe(&robot(0.5), 0.7));
+        // The worst-case disc would have stopped it.
+        let mut worst = Supervisor::new(
+            SupervisorConfig {
+                obstacle_speed: ObstacleSpeed::WorstCase,
+                ..SupervisorConfig::default()
+            },
+            &RobotParams::default(),
+        );
+        worst.update(&[walker(0.5, 1.2, 1.5, 0.0)], &no_lanes());
+        assert!(!worst.is_safe(&robot(0.5), 0.7));
+    }
+
+    #[test]
+    fn a_walker_that_just_crossed_may_turn_back_so_the_robot_waits_behind_it() {
+        // Crossed the robot's line 0.2 m ahead and walks away to the left:
+        // it may reverse into the robot's way.
+        let mut s = supervisor();
+        s.update(&[walker(0.6, 0.5, 0.0, 1.0)], &no_lanes());
+        assert!(!s.is_safe(&robot(0.5), 0.7));
+        assert!(s.is_safe(&robot(0.0), 0.0));
+    }
+
+    #[test]
+    fn a_young_track_gets_the_worst_case_disc() {
+        let mut young = walker(1.5, 0.0, 0.0, 0.0);
+        young.age_scans = 1;
+        young.flags = TRACK_SEEN;
+        let s = supervisor();
+        assert_eq!(s.reach(&young, &no_lanes()).growth_m_s, 1.5);
+    }
+
+    #[test]
+    fn switched_off_every_speed_is_safe() {
+        let mut s = Supervisor::new(
+            SupervisorConfig {
+                enabled: false,
+                ..SupervisorConfig::default()
+            },
+            &RobotParams::default(),
+        );
+        s.update(&[walker(0.5, 0.0, -1.0, 0.0)], &no_lanes());
+        assert!(s.is_safe(&robot(0.7), 0.7));
+        assert_eq!(s.forward_cap(&robot(0.7), 0.7, 10), f64::INFINITY);
     }
 }

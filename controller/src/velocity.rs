@@ -13,17 +13,19 @@ use ipc_types::{
     CommandStatus, MAX_FUZZY_INPUTS, MAX_FUZZY_TERMS, PerceptionStatus, TargetKind,
     TrackedObstacles, VelocityCommand,
 };
-use nalgebra::{Point2, Vector2};
+use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, InvalidValue, check_positive};
-use crate::crossing::{CrossingCheck, CrossingConfig};
+use crate::crossing::{Crossing, CrossingConfig};
 use crate::fuzzy::{Aggregation, AndOperator, Evaluation, FuzzyEngine};
 use crate::geometry::{Pose2, RobotState};
 use crate::path::PathFollower;
 use crate::robot::RobotParams;
-use crate::steering::{LocalTarget, Steering, SteeringConfig};
+use crate::route::Route;
+use crate::steering::{LocalTarget, Steering, SteeringConfig, WheelCommand};
 use crate::supervisor::{Supervisor, SupervisorConfig};
+use crate::traffic::Traffic;
 
 /// Section `[fuzzy]` of the controller configuration.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -130,8 +132,13 @@ pub struct VelocityController {
     speed_scale: f64,
     steering: Steering,
     supervisor: Supervisor,
-    crossing: CrossingCheck,
+    crossing: Crossing,
+    traffic: Traffic,
+    route: Route,
+    last_plan: Option<crate::crossing::Plan>,
     path: PathFollower,
+    /// The fastest speed the fuzzy controller asks for, m/s.
+    v_top_m_s: f64,
     robot: RobotParams,
 }
 
@@ -140,11 +147,24 @@ impl VelocityController {
     /// are allocated here.
     pub fn new(config: VelocityConfig, waypoints: &[Point2<f64>]) -> Self {
         let evaluation = config.engine.evaluation();
+        let traffic = Traffic::new(config.supervisor.traffic_params());
+        let route = Route::new(config.crossing.route_params(config.robot.radius_m));
+        let min_age_scans = config.supervisor.min_track_age_scans;
         Self {
             path: PathFollower::new(waypoints, config.steering.waypoint_tolerance_m),
             steering: Steering::new(config.steering, config.robot),
             supervisor: Supervisor::new(config.supervisor, &config.robot),
-            crossing: CrossingCheck::new(config.crossing, &config.robot),
+            crossing: Crossing::new(config.crossing, &config.robot, min_age_scans),
+            traffic,
+            route,
+            last_plan: None,
+            v_top_m_s: config.speed_scale
+                * config
+                    .engine
+                    .output_values()
+                    .iter()
+                    .copied()
+                    .fold(0.0, f64::max),
             engine: config.engine,
             evaluation,
             speed_scale: config.speed_scale,
@@ -160,6 +180,22 @@ impl VelocityController {
     /// Replaces the path (no allocation if it is no longer than before).
     pub fn set_path(&mut self, waypoints: &[Point2<f64>]) {
         self.path.set_path(waypoints);
+    }
+
+    /// The lanes learnt so far (see [`crate::traffic`]).
+    pub fn traffic(&self) -> &Traffic {
+        &self.traffic
+    }
+
+    /// The crossing planner's choice in the last cycle (none when it did
+    /// not run).
+    pub fn last_plan(&self) -> Option<crate::crossing::Plan> {
+        self.last_plan
+    }
+
+    /// The safety supervisor, with this cycle's reach of every track.
+    pub fn supervisor(&self) -> &Supervisor {
+        &self.supervisor
     }
 
     /// The fuzzy engine in use.
@@ -220,18 +256,60 @@ impl VelocityController {
         );
         self.write_memberships(out);
         let v_fuzzy = self.speed_scale * fuzzy_output;
-        let v_cap = self
-            .supervisor
-            .speed_cap(robot.pose.position(), perception.tracks());
         out.fuzzy_output = fuzzy_output;
         out.v_fuzzy_m_s = v_fuzzy;
-        out.v_cap_m_s = v_cap;
+        let tracks = perception.tracks();
+        let time_s = perception.header.origin_scan_time_ns as f64 * 1e-9;
+        self.traffic.update(tracks, time_s);
+        self.supervisor.update(tracks, &self.traffic);
+        // A detour round the lanes in the way, if one pays (else the waypoint).
+        let waypoint = self.route.target(
+            robot.pose.position(),
+            waypoint,
+            &self.traffic,
+            &perception.free_space,
+            &scan_pose,
+            time_s,
+        );
 
-        let (target, kind) =
-            match self
-                .steering
-                .local_target(&perception.free_space, &scan_pose, waypoint)
-            {
+        let local = self
+            .steering
+            .local_target(&perception.free_space, &scan_pose, waypoint);
+        let v_limit = self.robot.max_wheel_speed_m_s;
+        let (target, kind, v_wmr) = if self.crossing.config().enabled {
+            let (nominal, nominal_kind) = match local {
+                LocalTarget::Waypoint(target) => (Some(target), TargetKind::Waypoint),
+                LocalTarget::Gap(target) => (Some(target), TargetKind::Gap),
+                LocalTarget::Blocked => (None, TargetKind::None),
+            };
+            let plan = self.crossing.plan(
+                robot,
+                tracks,
+                &perception.free_space,
+                &scan_pose,
+                waypoint,
+                nominal,
+                v_fuzzy.min(v_limit),
+                self.v_top_m_s.min(v_limit),
+                &self.supervisor,
+                &self.traffic,
+            );
+            out.v_cap_m_s = plan.v_cap_m_s;
+            self.last_plan = Some(plan);
+            if nominal.is_none() && plan.nominal && plan.v_m_s == 0.0 {
+                out.target_x_m = waypoint.x;
+                out.target_y_m = waypoint.y;
+                self.stop(out, CommandStatus::Blocked);
+                return;
+            }
+            let kind = if plan.nominal {
+                nominal_kind
+            } else {
+                TargetKind::Gap
+            };
+            (plan.target, kind, plan.v_m_s)
+        } else {
+            let (target, kind) = match local {
                 LocalTarget::Waypoint(target) => (target, TargetKind::Waypoint),
                 LocalTarget::Gap(target) => (target, TargetKind::Gap),
                 LocalTarget::Blocked => {
@@ -241,19 +319,22 @@ impl VelocityController {
                     return;
                 }
             };
-        let v_allowed = v_fuzzy
-            .min(v_cap)
-            .min(self.robot.max_wheel_speed_m_s)
-            .max(0.0);
-        let heading = Vector2::new(robot.pose.yaw_rad.cos(), robot.pose.yaw_rad.sin());
-        let direction = (target - robot.pose.position())
-            .try_normalize(1e-9)
-            .unwrap_or(heading);
-        let v_wmr = self
-            .crossing
-            .speed(robot, direction, v_allowed, perception.tracks());
+            let v_allowed = v_fuzzy.min(v_limit).max(0.0);
+            let v_cap = self.supervisor.cap(robot, tracks, v_allowed);
+            out.v_cap_m_s = v_cap;
+            (target, kind, v_allowed.min(v_cap))
+        };
         out.capped = u32::from(v_wmr < v_fuzzy);
-        let wheels = self.steering.wheels(&robot.pose, target, v_wmr);
+        let wheels = if v_wmr < 0.0 {
+            // Backing off: straight back along the heading.
+            WheelCommand {
+                phi_err_rad: 0.0,
+                left_m_s: v_wmr,
+                right_m_s: v_wmr,
+            }
+        } else {
+            self.steering.wheels(&robot.pose, target, v_wmr)
+        };
         out.status = CommandStatus::Drive as u32;
         out.target_kind = kind as u32;
         out.target_x_m = target.x;

@@ -7,7 +7,9 @@ use lidar_driver_sim::batch::{BatchOptions, run_batch};
 use lidar_driver_sim::{Episode, Policy, Scenario};
 
 fn scenario(name: &str) -> Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenarios")
+        .join(name);
     Scenario::load(&path).expect("the scenario parses")
 }
 
@@ -27,10 +29,9 @@ fn the_paper_scenario_reaches_its_goal_without_fault_after_stopping_for_the_obst
     // It stopped for the obstacle: standing still while a moving obstacle
     // was the major one, within a metre.
     let timeline = result.timeline.expect("recorded");
-    let stopped_for_it = timeline
-        .rows
-        .iter()
-        .any(|r| r.speed_m_s < 0.02 && r.major_id.is_some() && r.distance_mm < 1000.0 && r.time_s > 1.0);
+    let stopped_for_it = timeline.rows.iter().any(|r| {
+        r.speed_m_s < 0.02 && r.major_id.is_some() && r.distance_mm < 1000.0 && r.time_s > 1.0
+    });
     assert!(stopped_for_it, "never stopped for the obstacle");
 }
 
@@ -39,7 +40,11 @@ fn the_same_scenario_gives_a_byte_identical_timeline() {
     let s = scenario("two-crossing.toml");
     let csv = |result: lidar_driver_sim::EpisodeResult| {
         let mut out = Vec::new();
-        result.timeline.expect("recorded").write_csv(&mut out).expect("written");
+        result
+            .timeline
+            .expect("recorded")
+            .write_csv(&mut out)
+            .expect("written");
         out
     };
     let a = csv(run(&s, Policy::Fuzzy));
@@ -67,7 +72,19 @@ fn the_same_batch_seed_gives_the_same_figures() {
     let a = run_batch(&options, || {}).expect("batch runs");
     let b = run_batch(&options, || {}).expect("batch runs");
     assert_eq!(
-        (a.goal_rate, a.robot_fault_collision_rate, a.collision_rate, a.mean_time_to_goal_s, a.p5_min_clearance_m),
-        (b.goal_rate, b.robot_fault_collision_rate, b.collision_rate, b.mean_time_to_goal_s, b.p5_min_clearance_m)
+        (
+            a.goal_rate,
+            a.robot_fault_collision_rate,
+            a.collision_rate,
+            a.mean_time_to_goal_s,
+            a.p5_min_clearance_m
+        ),
+        (
+            b.goal_rate,
+            b.robot_fault_collision_rate,
+            b.collision_rate,
+            b.mean_time_to_goal_s,
+            b.p5_min_clearance_m
+        )
     );
 }

@@ -127,6 +127,9 @@ fn apply(args: &ControllerArgs, config: &mut ControllerConfig) -> Result<()> {
     if let Some(switch) = args.supervisor {
         config.supervisor.enabled = switch == Switch::On;
     }
+    if let Some(switch) = args.crossing {
+        config.crossing.enabled = switch == Switch::On;
+    }
     Ok(())
 }
 

@@ -87,6 +87,16 @@ impl Association {
             .extend((0..clusters.len()).filter(|&c| !self.cluster_taken[c]));
     }
 
+    /// Undoes the match of track `track`: its cluster is left over, for a
+    /// new track.
+    pub(super) fn release(&mut self, track: usize) {
+        if let Some(cluster) = self.track_cluster[track].take() {
+            self.cluster_taken[cluster] = false;
+            debug_assert!(self.unmatched.len() < self.unmatched.capacity());
+            self.unmatched.push(cluster);
+        }
+    }
+
     /// The cluster matched to track `track`, if any.
     pub(super) fn cluster_of(&self, track: usize) -> Option<usize> {
         self.track_cluster[track]

@@ -8,6 +8,19 @@ use ipc_types::MAX_BEAMS;
 /// Longest motion window, scans: the length of a track's fixed history ring minus one.
 pub const MAX_MOTION_WINDOW: u32 = 63;
 
+/// Where a cluster's centre is taken to be (SPEC.md section 1.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CentreEstimate {
+    /// The mean of the cluster's points (paper Eq. 2): on the near side of a
+    /// round obstacle, about 0.8 of its radius short of its centre.
+    #[default]
+    Mean,
+    /// The disc whose near side the cluster is, from the angle it fills and
+    /// its nearest range; a cluster with a hidden end keeps the mean.
+    Disc,
+}
+
 /// How a track's velocity is estimated (SPEC.md section 1.7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -53,10 +66,27 @@ pub struct TrackingConfig {
     pub min_points: u32,
     /// Widest cluster that can be an obstacle; wider ones are structure, m.
     pub max_obstacle_extent_m: f64,
+    /// Widest cluster that can be an obstacle when it is not straight, m:
+    /// obstacles side by side (or walking through each other) seen as one
+    /// cluster, which must not pass for a wall. Straight clusters wider
+    /// than `max_obstacle_extent_m` stay structure; at or below
+    /// `max_obstacle_extent_m` every wider cluster is (SPEC.md).
+    pub max_blob_extent_m: f64,
     /// Smallest radius given to an obstacle, m.
     pub min_obstacle_radius_m: f64,
+    /// Where a cluster's centre is: the paper's mean of its points, or the
+    /// centre of the disc it is the near side of.
+    pub centre: CentreEstimate,
     /// Farthest a cluster may be from a track's predicted centre to match it, m.
     pub gate_m: f64,
+    /// A cluster whose radius differs from its track's (smoothed) radius by
+    /// more than the larger of this and `max_size_change` times that
+    /// radius is another object, m: two walkers merged into one cluster,
+    /// or one walking out of it. The track misses the scan and the cluster
+    /// starts a new one, so that no velocity is carried across; 0 never.
+    pub max_size_change_m: f64,
+    /// The relative part of that limit.
+    pub max_size_change: f64,
     /// Scans in a row a track may go unmatched; at this count it is dropped.
     pub max_misses: u32,
     /// Scans over which the displacement of a track is measured.
@@ -74,6 +104,12 @@ pub struct TrackingConfig {
     pub kf_accel_std_m_s2: f64,
     /// Kalman filter: standard deviation of a measured cluster centre, m.
     pub kf_measurement_std_m: f64,
+    /// Kalman filter: a measurement whose normalised innovation squared
+    /// exceeds this is a manoeuvre (an obstacle turning back), and the
+    /// velocity's uncertainty is raised before it is taken in; 0 never.
+    pub kf_maneuver_nis: f64,
+    /// Kalman filter: standard deviation added to the velocity on a manoeuvre, m/s.
+    pub kf_maneuver_speed_std_m_s: f64,
     /// The major-obstacle selector.
     pub selector: Selector,
     /// Longest look-ahead of the `cpa` selector, s.
@@ -96,8 +132,12 @@ impl Default for TrackingConfig {
             break_rel: 3.0,
             min_points: 3,
             max_obstacle_extent_m: 1.0,
+            max_blob_extent_m: 2.5,
             min_obstacle_radius_m: 0.05,
+            centre: CentreEstimate::Mean,
             gate_m: 0.5,
+            max_size_change_m: 0.12,
+            max_size_change: 0.4,
             max_misses: 3,
             motion_window: 10,
             motion_threshold_m: 0.08,
@@ -106,6 +146,8 @@ impl Default for TrackingConfig {
             estimator: Estimator::Fd,
             kf_accel_std_m_s2: 1.0,
             kf_measurement_std_m: 0.03,
+            kf_maneuver_nis: 12.0,
+            kf_maneuver_speed_std_m_s: 1.0,
             selector: Selector::Paper,
             cpa_horizon_s: 2.0,
             distance_metric: DistanceMetric::Clearance,
@@ -130,12 +172,27 @@ impl TrackingConfig {
         )?;
         check_range(
             prefix,
+            "max_blob_extent_m",
+            self.max_blob_extent_m,
+            0.0,
+            100.0,
+        )?;
+        check_range(
+            prefix,
             "min_obstacle_radius_m",
             self.min_obstacle_radius_m,
             0.0,
             10.0,
         )?;
         check_positive(prefix, "gate_m", self.gate_m, 10.0)?;
+        check_range(
+            prefix,
+            "max_size_change_m",
+            self.max_size_change_m,
+            0.0,
+            10.0,
+        )?;
+        check_range(prefix, "max_size_change", self.max_size_change, 0.0, 10.0)?;
         check_range(prefix, "max_misses", self.max_misses, 1, 1000)?;
         check_range(
             prefix,
@@ -165,6 +222,14 @@ impl TrackingConfig {
             "kf_measurement_std_m",
             self.kf_measurement_std_m,
             10.0,
+        )?;
+        check_range(prefix, "kf_maneuver_nis", self.kf_maneuver_nis, 0.0, 1e6)?;
+        check_range(
+            prefix,
+            "kf_maneuver_speed_std_m_s",
+            self.kf_maneuver_speed_std_m_s,
+            0.0,
+            100.0,
         )?;
         check_range(prefix, "cpa_horizon_s", self.cpa_horizon_s, 0.0, 60.0)?;
         check_positive(prefix, "scanning_range_m", self.scanning_range_m, 100.0)?;

@@ -148,12 +148,27 @@ impl ConstantVelocityKalman {
         );
         let noise = Matrix2::identity() * config.kf_measurement_std_m.powi(2);
         let innovation = measured.coords - observe * self.state;
-        let innovation_cov = observe * self.covariance * observe.transpose() + noise;
+        let mut innovation_cov = observe * self.covariance * observe.transpose() + noise;
         // Positive definite while the measurement noise is positive (validated),
         // so this fails only on overflow; the prediction then stands.
-        let Some(innovation_inv) = innovation_cov.try_inverse() else {
+        let Some(mut innovation_inv) = innovation_cov.try_inverse() else {
             return;
         };
+        // A measurement far outside what the filter expected means the
+        // obstacle manoeuvred (a walker turning back): forget what the
+        // velocity was, so that the filter follows within a few scans
+        // instead of lagging for a second.
+        let nis = (innovation.transpose() * innovation_inv * innovation)[(0, 0)];
+        if config.kf_maneuver_nis > 0.0 && nis > config.kf_maneuver_nis {
+            let extra = config.kf_maneuver_speed_std_m_s.powi(2);
+            self.covariance[(2, 2)] += extra;
+            self.covariance[(3, 3)] += extra;
+            innovation_cov = observe * self.covariance * observe.transpose() + noise;
+            let Some(inverse) = innovation_cov.try_inverse() else {
+                return;
+            };
+            innovation_inv = inverse;
+        }
         let gain = self.covariance * observe.transpose() * innovation_inv;
         self.state += gain * innovation;
         // Joseph form: keeps the covariance symmetric and positive definite.

@@ -71,7 +71,9 @@ mod segmentation;
 mod selection;
 mod track;
 
-pub use config::{DistanceMetric, Estimator, MAX_MOTION_WINDOW, Selector, TrackingConfig};
+pub use config::{
+    CentreEstimate, DistanceMetric, Estimator, MAX_MOTION_WINDOW, Selector, TrackingConfig,
+};
 
 use ipc_types::{
     FreeSpace, LaserScan, MAX_TRACKS, PerceptionStatus, TRACK_MAJOR, TrackedObstacles,
@@ -201,6 +203,16 @@ impl Tracker {
             track.predict(dt_s, config);
         }
         self.association.run(&self.tracks, clusters, config.gate_m);
+        // A cluster much larger or smaller than its track is another object
+        // (two walkers merged, or one walking out of a group): a new track,
+        // whose velocity is not the old one's.
+        for (index, track) in self.tracks.iter().enumerate() {
+            if let Some(c) = self.association.cluster_of(index)
+                && track.changed_size(clusters[c].radius_m, config)
+            {
+                self.association.release(index);
+            }
+        }
         for (index, track) in self.tracks.iter_mut().enumerate() {
             match self.association.cluster_of(index) {
                 Some(c) => track.observe(c, &clusters[c], config),

@@ -5,8 +5,15 @@
 use ipc_types::MAX_BEAMS;
 use nalgebra::{Point2, Vector2};
 
+use std::f64::consts::FRAC_PI_2;
+
 use super::TrackingConfig;
 use super::beams::{Beams, Frame, wrapping_span};
+use super::config::CentreEstimate;
+
+/// A cluster wider than an obstacle is a wall when its points lie this
+/// close to the chord between its ends, m.
+const WALL_TOLERANCE_M: f64 = 0.05;
 
 /// An obstacle candidate: a cluster that is neither noise nor structure.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -172,24 +179,40 @@ fn keep_if_candidate(
     // walls before any work per point); the radius catches a concave one
     // whose ends meet (a room around the robot).
     let chord = (beams.point[last_beam] - beams.point[first_beam]).norm();
-    if chord > config.max_obstacle_extent_m {
+    let blob_extent = config.max_blob_extent_m.max(config.max_obstacle_extent_m);
+    if chord > blob_extent {
         return;
     }
     let span = wrapping_span(first_beam, beam_count, n);
+    // Wider than an obstacle: a wall, unless it bulges (obstacles side by
+    // side, or walking through each other, seen as one cluster).
+    if chord > config.max_obstacle_extent_m
+        && is_straight(
+            beams,
+            span.clone(),
+            (first_beam, last_beam),
+            chord,
+            WALL_TOLERANCE_M,
+        )
+    {
+        return;
+    }
     let sum: Vector2<f64> = span
         .clone()
         .into_iter()
         .flatten()
         .map(|i| beams.point[i].coords)
         .sum();
-    let center = Point2::from(sum / beam_count as f64);
-    let radius_sq = span
+    let mean = Point2::from(sum / beam_count as f64);
+    let (radius_sq, nearest_m) = span
         .into_iter()
         .flatten()
-        .map(|i| (beams.point[i] - center).norm_squared())
-        .fold(0.0, f64::max);
+        .map(|i| ((beams.point[i] - mean).norm_squared(), beams.range_m[i]))
+        .fold((0.0_f64, f64::INFINITY), |(r, d), (ri, di)| {
+            (r.max(ri), d.min(di))
+        });
     let radius = radius_sq.sqrt();
-    if radius > config.max_obstacle_extent_m {
+    if radius > blob_extent {
         return;
     }
     // Across the seam of a full turn every beam has neighbours; a partial
@@ -198,6 +221,12 @@ fn keep_if_candidate(
     let after = (last_beam + 1 < n || beams.wraps()).then(|| (last_beam + 1) % n);
     let occluded = beam_count < n
         && (hidden_beyond(beams, first_beam, before) || hidden_beyond(beams, last_beam, after));
+    let (center, radius) = match config.centre {
+        CentreEstimate::Mean => (mean, radius),
+        CentreEstimate::Disc => disc_fit(beams, first_beam, last_beam, nearest_m)
+            .filter(|&(_, r)| r <= blob_extent)
+            .unwrap_or((mean, radius)),
+    };
     debug_assert!(
         clusters.len() < clusters.capacity(),
         "sized in Segmentation::new"
@@ -209,6 +238,54 @@ fn keep_if_candidate(
         radius_m: radius.max(config.min_obstacle_radius_m),
         occluded,
     });
+}
+
+/// The disc that a whole cluster is the near side of, in the sensor frame:
+/// centre and radius, or `None` when the geometry says it is no disc.
+///
+/// A disc of radius `r` whose centre is `D` away fills the half angle
+/// `beta = asin(r / D)` as seen from the sensor, and its nearest point is
+/// `D - r` away; from the angle between the cluster's end beams (plus the
+/// half beam on either side that the ends may reach into) and the nearest
+/// range, `D = nearest / (1 - sin beta)` and `r = D sin beta`, with the centre
+/// on the bisector of the end beams. The mean of the points (paper Eq. 2)
+/// lies between the centre and the sensor, by about `0.8 r` (the visible
+/// half of a disc seen from afar): a bias that makes every obstacle look
+/// nearer and slides as the robot drives round it.
+fn disc_fit(
+    beams: &Beams,
+    first_beam: usize,
+    last_beam: usize,
+    nearest_m: f64,
+) -> Option<(Point2<f64>, f64)> {
+    let first = beams.point[first_beam].coords / beams.range_m[first_beam];
+    let last = beams.point[last_beam].coords / beams.range_m[last_beam];
+    let bisector = (first + last).try_normalize(1e-9)?;
+    let spread_rad = first.dot(&last).clamp(-1.0, 1.0).acos();
+    let half_angle_rad = 0.5 * (spread_rad + beams.increment_abs_rad());
+    if half_angle_rad.is_nan() || half_angle_rad >= FRAC_PI_2 - 0.05 {
+        return None;
+    }
+    let sin_half = half_angle_rad.sin();
+    let distance_m = nearest_m / (1.0 - sin_half);
+    Some((Point2::from(bisector * distance_m), distance_m * sin_half))
+}
+
+/// Whether every point of the cluster lies within `tolerance_m` of the
+/// chord between its ends (a wall or a box's side seen edge to edge).
+fn is_straight(
+    beams: &Beams,
+    span: [std::ops::Range<usize>; 2],
+    (first_beam, last_beam): (usize, usize),
+    chord_m: f64,
+    tolerance_m: f64,
+) -> bool {
+    let from = beams.point[first_beam];
+    let along = (beams.point[last_beam] - from) / chord_m;
+    span.into_iter().flatten().all(|i| {
+        let d = beams.point[i] - from;
+        (d.x * along.y - d.y * along.x).abs() <= tolerance_m
+    })
 }
 
 /// Most clusters a scan can hold with `min_points` points each.
@@ -231,6 +308,15 @@ mod tests {
     use std::f64::consts::{PI, TAU};
 
     fn clusters_of(angle_min: f64, increment: f64, ranges: &[f32]) -> Vec<Cluster> {
+        clusters_with(&TrackingConfig::default(), angle_min, increment, ranges)
+    }
+
+    fn clusters_with(
+        config: &TrackingConfig,
+        angle_min: f64,
+        increment: f64,
+        ranges: &[f32],
+    ) -> Vec<Cluster> {
         let mut scan = LaserScan::zeroed();
         scan.angle_min_rad = angle_min as f32;
         scan.angle_increment_rad = increment as f32;
@@ -241,7 +327,7 @@ mod tests {
         beams.load(&scan);
         let frame = Frame::sensor_in_odom(&scan, &RobotState::default());
         let mut segmentation = Segmentation::new(1);
-        segmentation.run(&beams, &TrackingConfig::default(), &frame);
+        segmentation.run(&beams, config, &frame);
         segmentation.clusters().to_vec()
     }
 
@@ -310,10 +396,49 @@ mod tests {
     }
 
     #[test]
-    fn a_cluster_wider_than_the_extent_limit_is_structure() {
+    fn a_cluster_wider_than_the_extent_limit_is_structure_as_spec_has_it() {
         // 40 degrees at 2 m: a chord of 1.4 m.
         let hits: Vec<(usize, f32)> = (100..140).map(|i| (i, 2.0)).collect();
-        assert!(clusters_of(0.0, TAU / 360.0, &full_turn(&hits)).is_empty());
+        let config = TrackingConfig {
+            max_blob_extent_m: 1.0,
+            ..TrackingConfig::default()
+        };
+        assert!(clusters_with(&config, 0.0, TAU / 360.0, &full_turn(&hits)).is_empty());
+    }
+
+    #[test]
+    fn a_straight_wall_wider_than_the_extent_limit_is_structure() {
+        // A wall 2 m ahead (x = 2), seen from -20 to +20 degrees.
+        let hits: Vec<(usize, f32)> = (160..201)
+            .map(|i| (i, (2.0 / ((i as f64 - 180.0).to_radians()).cos()) as f32))
+            .collect();
+        assert!(clusters_of(-PI, TAU / 360.0, &full_turn(&hits)).is_empty());
+    }
+
+    #[test]
+    fn two_obstacles_side_by_side_are_one_candidate_not_a_wall() {
+        // Two discs of radius 0.4 walking through each other 2 m ahead: a
+        // bulging cluster 1.2 m wide.
+        let shapes = [
+            lidar_driver_sim::raycast::Shape::Circle {
+                center: Point2::new(2.0, -0.2),
+                radius: 0.4,
+            },
+            lidar_driver_sim::raycast::Shape::Circle {
+                center: Point2::new(2.0, 0.2),
+                radius: 0.4,
+            },
+        ];
+        let ranges: Vec<f32> = (0..360)
+            .map(|i| {
+                let a = -PI + f64::from(i) * TAU / 360.0;
+                let dir = Vector2::new(a.cos(), a.sin());
+                lidar_driver_sim::raycast::cast(&shapes, Point2::origin(), dir)
+                    .map_or(f32::INFINITY, |r| r as f32)
+            })
+            .collect();
+        let clusters = clusters_of(-PI, TAU / 360.0, &ranges);
+        assert_eq!(clusters.len(), 1, "{clusters:?}");
     }
 
     #[test]

@@ -22,6 +22,8 @@ pub(super) struct TrackState {
     pub(super) moving: bool,
     /// Radius of the last cluster matched, m.
     pub(super) radius_m: f64,
+    /// Radius smoothed over the clusters matched, m.
+    mean_radius_m: f64,
     /// Index of the cluster matched in this scan.
     pub(super) cluster: Option<usize>,
     /// Scans in a row the track was matched to a cluster with no hidden end.
@@ -42,6 +44,7 @@ impl TrackState {
             missed_scans: 0,
             moving: false,
             radius_m: cluster.radius_m,
+            mean_radius_m: cluster.radius_m,
             cluster: Some(index),
             whole_view_scans: u32::from(!cluster.occluded),
             classified: false,
@@ -67,7 +70,17 @@ impl TrackState {
             self.whole_view_scans.saturating_add(1)
         };
         self.radius_m = cluster.radius_m;
+        self.mean_radius_m += 0.2 * (cluster.radius_m - self.mean_radius_m);
         self.kinematics.update(cluster.center, config);
+    }
+
+    /// Whether a cluster of `radius_m` is too unlike this track in size to
+    /// be the same object (see `TrackingConfig::max_size_change`).
+    pub(super) fn changed_size(&self, radius_m: f64, config: &TrackingConfig) -> bool {
+        let limit = config
+            .max_size_change_m
+            .max(config.max_size_change * self.mean_radius_m);
+        config.max_size_change_m > 0.0 && (radius_m - self.mean_radius_m).abs() > limit
     }
 
     /// The track went unmatched; it coasts on its prediction.
