@@ -109,7 +109,14 @@ pub struct Row {
     pub max_us: f64,
     /// Mean, µs.
     pub mean_us: f64,
+    /// The distribution: `(quantile, µs)` at [`DISTRIBUTION_QUANTILES`].
+    pub distribution: Vec<(f64, f64)>,
 }
+
+/// Quantiles at which a row's distribution is kept (HDR-style: dense near 1).
+pub const DISTRIBUTION_QUANTILES: [f64; 14] = [
+    0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 0.95, 0.99, 0.995, 0.999, 0.9995, 0.9999, 0.99999, 1.0,
+];
 
 /// The counters of one service, as its latest timing message had them
 /// (summed over its restarts).
@@ -342,6 +349,10 @@ impl Collector {
                 p999_us: us(h.value_at_quantile(0.999)),
                 max_us: us(h.max()),
                 mean_us: h.mean() / 1000.0,
+                distribution: DISTRIBUTION_QUANTILES
+                    .iter()
+                    .map(|&q| (q, us(h.value_at_quantile(q))))
+                    .collect(),
             })
             .collect();
         Report {
@@ -451,7 +462,7 @@ pub fn run(config: &ServiceConfig, _log_drops: LogDrops) -> Result<Report, Monit
     let cpu_at_start = process_cpu_s();
     let mut last_refresh = Instant::now();
     loop {
-        match waiter.next()? {
+        match waiter.wait()? {
             Wake::Terminate => break,
             Wake::Ready(_) => {
                 let _ = ticker.take();

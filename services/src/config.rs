@@ -251,7 +251,7 @@ impl Default for LauncherConfig {
 }
 
 /// Section `[monitor]`.
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MonitorConfig {
     /// Where the report (JSON) and its figures are written, every second
@@ -262,16 +262,6 @@ pub struct MonitorConfig {
     /// Serve the figures in the Prometheus text format on this address
     /// (`127.0.0.1:9187`); none serves nothing.
     pub prometheus: Option<String>,
-}
-
-impl Default for MonitorConfig {
-    fn default() -> Self {
-        Self {
-            report_dir: None,
-            live: false,
-            prometheus: None,
-        }
-    }
 }
 
 /// Section `[faults]`: delays injected on purpose, to test that the monitor

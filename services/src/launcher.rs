@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 use std::io::Write;
 
 use ipc_types::{SimStatus, TrackedObstacles, VelocityCommand, topic};
+use lidar_driver_sim::EpisodeOutcome;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use serde::Serialize;
@@ -107,8 +108,8 @@ pub struct RunSummary {
     pub wall_time_s: f64,
     /// Why the run ended.
     pub ended_by: String,
-    /// The sim world's account (sim driver only).
-    pub sim: Option<SimOutcome>,
+    /// The sim world's account (sim driver only; SPEC.md section 4).
+    pub sim: Option<EpisodeOutcome>,
     /// Obstacle lists seen.
     pub obstacle_lists: u64,
     /// Distinct track ids seen.
@@ -124,45 +125,21 @@ pub struct RunSummary {
     pub restarts: BTreeMap<String, u32>,
 }
 
-/// The sim world's account of the episode (SPEC.md section 4).
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct SimOutcome {
-    /// Whether the goal was reached.
-    pub goal_reached: bool,
-    /// Sim time of reaching it, s.
-    pub time_to_goal_s: Option<f64>,
-    /// Collisions.
-    pub collisions: u32,
-    /// Collisions while the robot moved.
-    pub robot_fault_collisions: u32,
-    /// Smallest clearance to anything, m.
-    pub min_clearance_m: f64,
-    /// Smallest clearance to moving obstacles, m.
-    pub min_moving_clearance_m: f64,
-    /// Time stopped before the goal, s.
-    pub stopped_time_s: f64,
-    /// Path driven, m.
-    pub path_length_m: f64,
-    /// Scans taken.
-    pub scans: u64,
-    /// Sim time at the end, s.
-    pub sim_time_s: f64,
-}
-
-impl SimOutcome {
-    fn from_status(s: &SimStatus) -> Self {
-        Self {
-            goal_reached: s.goal_reached != 0,
-            time_to_goal_s: (s.time_to_goal_s >= 0.0).then_some(s.time_to_goal_s),
-            collisions: s.collisions,
-            robot_fault_collisions: s.robot_fault_collisions,
-            min_clearance_m: s.min_clearance_m,
-            min_moving_clearance_m: s.min_moving_clearance_m,
-            stopped_time_s: s.stopped_time_s,
-            path_length_m: s.path_length_m,
-            scans: s.scans,
-            sim_time_s: s.sim_time_s,
-        }
+/// The sim world's account of the episode, as its last status message had it.
+fn sim_outcome(s: &SimStatus) -> EpisodeOutcome {
+    EpisodeOutcome {
+        goal_reached: s.goal_reached != 0,
+        time_to_goal_s: (s.time_to_goal_s >= 0.0).then_some(s.time_to_goal_s),
+        collisions: s.collisions,
+        robot_fault_collisions: s.robot_fault_collisions,
+        min_clearance_m: s.min_clearance_m,
+        min_moving_clearance_m: s.min_moving_clearance_m,
+        stopped_time_s: s.stopped_time_s,
+        path_length_m: s.path_length_m,
+        scans: s.scans,
+        sim_time_s: s.sim_time_s,
+        // The status message carries counts, not the log of contacts.
+        collision_log: Vec::new(),
     }
 }
 
@@ -307,7 +284,7 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
     let mut first_list_ns: Option<u64> = None;
 
     let ended_by = loop {
-        match waiter.next()? {
+        match waiter.wait()? {
             Wake::Terminate => break "signal".to_string(),
             Wake::Ready(_) => {
                 let _ = ticker.take();
@@ -380,7 +357,7 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
     summary.wall_time_s = started.elapsed().as_secs_f64();
     summary.ended_by = ended_by;
     summary.sim = match config.lidar.driver {
-        DriverKind::Sim => last_status.as_ref().map(SimOutcome::from_status),
+        DriverKind::Sim => last_status.as_ref().map(sim_outcome),
         DriverKind::Replay => None,
     };
     summary.tracks = track_ids.len() as u64;

@@ -36,7 +36,7 @@ impl Drop for Prefix {
 /// Receives everything waiting; returns the sequence numbers received.
 fn drain(subscriber: &mut services::runtime::ipc::TopicSubscriber<LaserScan>) -> Vec<u64> {
     let mut seqs = Vec::new();
-    while let Some(message) = subscriber.receive().unwrap() {
+    while let Some(message) = subscriber.receive().expect("receive") {
         seqs.push(message.message().header.seq);
     }
     seqs

@@ -199,7 +199,7 @@ mod tests {
         };
         let long = "é".repeat(200);
         w.write_str(&long).unwrap();
-        assert!(w.len <= RECORD_BYTES && w.len % 2 == 0);
+        assert!(w.len <= RECORD_BYTES && w.len.is_multiple_of(2));
         assert!(std::str::from_utf8(&buf[..RECORD_BYTES - RECORD_BYTES % 2]).is_ok());
     }
 

@@ -43,7 +43,7 @@ pub fn apply(config: &RealtimeConfig) -> RealtimeReport {
     let mut report = RealtimeReport::default();
     if let Some(priority) = config.fifo_priority {
         let result = ThreadPriorityValue::try_from(priority)
-            .map_err(|e| format!("{e}"))
+            .map_err(|e| e.to_string())
             .and_then(|value| {
                 set_thread_priority_and_policy(
                     thread_native_id(),

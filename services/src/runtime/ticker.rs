@@ -25,6 +25,20 @@ pub enum TickerError {
     ZeroPeriod,
 }
 
+/// A non-blocking `CLOCK_MONOTONIC` timerfd, and a duplicate of its
+/// descriptor for the waiter (which owns and closes its own copy, so the
+/// timer's is never closed twice).
+fn monotonic_timer() -> Result<(TimerFd, FileDescriptor), TickerError> {
+    let timer = TimerFd::new(
+        ClockId::CLOCK_MONOTONIC,
+        TimerFlags::TFD_NONBLOCK | TimerFlags::TFD_CLOEXEC,
+    )?;
+    let duplicate = nix::unistd::dup(timer.as_fd())?;
+    let waitset_fd = FileDescriptor::new(duplicate.into_raw_fd())
+        .ok_or(TickerError::Timer(nix::Error::EBADF))?;
+    Ok((timer, waitset_fd))
+}
+
 /// A periodic timer on absolute deadlines.
 #[derive(Debug)]
 pub struct Ticker {
@@ -44,10 +58,7 @@ impl Ticker {
         if period_ns == 0 {
             return Err(TickerError::ZeroPeriod);
         }
-        let timer = TimerFd::new(
-            ClockId::CLOCK_MONOTONIC,
-            TimerFlags::TFD_NONBLOCK | TimerFlags::TFD_CLOEXEC,
-        )?;
+        let (timer, waitset_fd) = monotonic_timer()?;
         let start_ns = monotonic_ns();
         let first = TimeSpec::from_duration(std::time::Duration::from_nanos(start_ns + period_ns));
         let period = TimeSpec::from_duration(std::time::Duration::from_nanos(period_ns));
@@ -55,9 +66,6 @@ impl Ticker {
             Expiration::IntervalDelayed(first, period),
             TimerSetTimeFlags::TFD_TIMER_ABSTIME,
         )?;
-        let duplicate = nix::unistd::dup(timer.as_fd())?;
-        let waitset_fd = FileDescriptor::new(duplicate.into_raw_fd())
-            .ok_or(TickerError::Timer(nix::Error::EBADF))?;
         Ok(Self {
             timer,
             waitset_fd,
@@ -174,13 +182,7 @@ pub struct Deadline {
 impl Deadline {
     /// An unarmed deadline timer.
     pub fn new() -> Result<Self, TickerError> {
-        let timer = TimerFd::new(
-            ClockId::CLOCK_MONOTONIC,
-            TimerFlags::TFD_NONBLOCK | TimerFlags::TFD_CLOEXEC,
-        )?;
-        let duplicate = nix::unistd::dup(timer.as_fd())?;
-        let waitset_fd = FileDescriptor::new(duplicate.into_raw_fd())
-            .ok_or(TickerError::Timer(nix::Error::EBADF))?;
+        let (timer, waitset_fd) = monotonic_timer()?;
         Ok(Self {
             timer,
             waitset_fd,

@@ -163,9 +163,9 @@ impl Waiter {
 
     /// The next wake-up: a ready source or the termination request. Blocks
     /// until one comes; a wait interrupted by another signal waits again.
-    pub fn next(&mut self) -> Result<Wake, WaiterError> {
+    pub fn wait(&mut self) -> Result<Wake, WaiterError> {
         loop {
-            while self.next < self.ready {
+            if self.next < self.ready {
                 let token = self.events[self.next].data();
                 self.next += 1;
                 if token == SIGNAL_TOKEN {
@@ -206,7 +206,7 @@ mod tests {
             .unwrap();
         let mut seen = Vec::new();
         while seen.len() < 2 {
-            match waiter.next().unwrap() {
+            match waiter.wait().unwrap() {
                 Wake::Ready(1) => {
                     if ticker.take().is_some() {
                         seen.push(1);

@@ -263,7 +263,7 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
     let mut measured = (0.0, 0.0);
 
     loop {
-        let wake = rt.waiter.next()?;
+        let wake = rt.waiter.wait()?;
         if wake != Wake::Terminate {
             rt.injected_delay();
         }

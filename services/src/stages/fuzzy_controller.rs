@@ -67,7 +67,7 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
     deadline.arm(monotonic_ns() + overdue_ns)?;
 
     loop {
-        match rt.waiter.next()? {
+        match rt.waiter.wait()? {
             Wake::Terminate => break,
             Wake::Ready(OBSTACLES) => {
                 rt.injected_delay();

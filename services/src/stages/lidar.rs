@@ -42,7 +42,7 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
     let mut finished = false;
 
     loop {
-        match rt.waiter.next()? {
+        match rt.waiter.wait()? {
             Wake::Terminate => break,
             Wake::Ready(TICK) => {
                 rt.injected_delay();

@@ -46,7 +46,7 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
     let mut faults_in_a_row = 0;
 
     loop {
-        match rt.waiter.next()? {
+        match rt.waiter.wait()? {
             Wake::Terminate => break,
             Wake::Ready(SCAN) => {
                 rt.injected_delay();
