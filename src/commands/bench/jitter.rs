@@ -275,6 +275,11 @@ pub struct JitterReport {
     pub baseline_lateness: LoopFigures,
     /// Our loop's figures.
     pub loop_lateness: LoopFigures,
+    /// `--diagnose`: our loop's lateness when epoll returned, before the
+    /// tick was taken (ns resolution).
+    pub loop_woken: Option<Percentiles>,
+    /// `--diagnose`: the same ticker slept on with `clock_nanosleep`.
+    pub ticker_sleeping: Option<LoopFigures>,
 }
 
 /// Runs both loops in alternating rounds and prints the comparison.
@@ -314,8 +319,9 @@ pub fn run(args: &JitterArgs) -> Result<()> {
         );
         Baseline::ClockNanosleep
     };
+    let loops_run = if args.diagnose { 3.0 } else { 2.0 };
     let rounds_s =
-        loops_per_round as f64 * f64::from(args.rounds) * 2.0 * interval_us as f64 * 1e-6;
+        loops_per_round as f64 * f64::from(args.rounds) * loops_run * interval_us as f64 * 1e-6;
     let _stress = if args.load {
         Some(start_load(machine.cpus, rounds_s)?)
     } else {
@@ -325,50 +331,52 @@ pub fn run(args: &JitterArgs) -> Result<()> {
     // cyclictest -m locks its memory: so does this process, for both loops.
     let _ = mlockall(MlockAllFlags::MCL_CURRENT | MlockAllFlags::MCL_FUTURE);
 
-    let mut ours_us = UsHistogram::new(HISTOGRAM_MAX_US);
-    let mut ours_hdr = histogram_ns();
-    let mut ours_missed = 0;
-    let mut ours_fifo = priority.is_none();
-    let mut base_us = UsHistogram::new(HISTOGRAM_MAX_US);
-    let mut base_hdr = histogram_ns();
-    let mut base_missed = 0;
+    let mut ours = Measured::new();
+    let mut base = Measured::new();
+    let mut sleeping = Measured::new();
+    let mut kinds = vec![Kind::Baseline, Kind::Ours];
+    if args.diagnose {
+        kinds.push(Kind::OursSleeping);
+    }
     for round in 0..args.rounds {
-        let ours_first = round % 2 == 1;
-        for ours_now in [ours_first, !ours_first] {
+        // ABBA...: the order flips every round.
+        if round > 0 {
+            kinds.reverse();
+        }
+        for &kind in &kinds {
             if !args.json {
                 eprintln!(
-                    "round {}/{}: {} for {} wake-ups ...",
+                    "round {}/{}: {} for {loops_per_round} wake-ups ...",
                     round + 1,
                     args.rounds,
-                    if ours_now {
-                        "our loop"
-                    } else {
-                        baseline.name()
+                    match kind {
+                        Kind::Baseline => baseline.name(),
+                        Kind::Ours => "our loop",
+                        Kind::OursSleeping => "our ticker, sleeping",
                     },
-                    loops_per_round
                 );
             }
-            if ours_now {
-                let measured = our_loop(period_ns, loops_per_round, priority)?;
-                ours_us.merge(&measured.us);
-                ours_hdr.add(&measured.hdr).map_err(|e| anyhow!("{e:?}"))?;
-                ours_missed += measured.missed;
-                ours_fifo = measured.fifo;
-            } else if baseline == Baseline::Cyclictest {
-                base_us.merge(&cyclictest(priority, interval_us, loops_per_round)?);
-            } else {
-                let measured = nanosleep_loop(period_ns, loops_per_round, priority)?;
-                base_us.merge(&measured.us);
-                base_hdr.add(&measured.hdr).map_err(|e| anyhow!("{e:?}"))?;
-                base_missed += measured.missed;
+            match kind {
+                Kind::Ours => ours.add(&our_loop(period_ns, loops_per_round, priority, false)?)?,
+                Kind::OursSleeping => {
+                    sleeping.add(&our_loop(period_ns, loops_per_round, priority, true)?)?;
+                }
+                Kind::Baseline if baseline == Baseline::Cyclictest => {
+                    base.us
+                        .merge(&cyclictest(priority, interval_us, loops_per_round)?);
+                }
+                Kind::Baseline => {
+                    base.add(&nanosleep_loop(period_ns, loops_per_round, priority)?)?
+                }
             }
         }
     }
     drop(pm_qos);
 
-    let baseline_p99 = base_us.percentiles().p99_us;
-    let loop_p99 = ours_us.percentiles().p99_us;
+    let baseline_p99 = base.us.percentiles().p99_us;
+    let loop_p99 = ours.us.percentiles().p99_us;
     let p99_ratio = ratio(loop_p99, baseline_p99);
+    let measured_here = baseline == Baseline::ClockNanosleep;
     let report = JitterReport {
         machine,
         baseline,
@@ -383,25 +391,16 @@ pub fn run(args: &JitterArgs) -> Result<()> {
             "SCHED_OTHER"
         },
         priority: priority.unwrap_or(0),
-        sched_fifo: priority.is_some() && ours_fifo,
+        sched_fifo: priority.is_some() && ours.fifo,
         pm_qos_zero: pm_qos_held(),
         baseline_p99_us: baseline_p99,
         loop_p99_us: loop_p99,
         p99_ratio,
         goal_met: p99_ratio.is_some_and(|r| r <= P99_RATIO_GOAL),
-        baseline_lateness: LoopFigures {
-            lateness_us: base_us.percentiles(),
-            lateness_hdr: (baseline == Baseline::ClockNanosleep)
-                .then(|| Percentiles::of_ns(&base_hdr)),
-            overflows: base_us.overflows,
-            missed_ticks: (baseline == Baseline::ClockNanosleep).then_some(base_missed),
-        },
-        loop_lateness: LoopFigures {
-            lateness_us: ours_us.percentiles(),
-            lateness_hdr: Some(Percentiles::of_ns(&ours_hdr)),
-            overflows: ours_us.overflows,
-            missed_ticks: Some(ours_missed),
-        },
+        baseline_lateness: base.figures(measured_here),
+        loop_lateness: ours.figures(true),
+        loop_woken: Some(Percentiles::of_ns(&ours.woken)).filter(|_| args.diagnose),
+        ticker_sleeping: args.diagnose.then(|| sleeping.figures(true)),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -411,18 +410,61 @@ pub fn run(args: &JitterArgs) -> Result<()> {
     Ok(())
 }
 
+/// The loops of a round.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Baseline,
+    Ours,
+    OursSleeping,
+}
+
 /// One loop's histograms.
 struct Measured {
     us: UsHistogram,
     hdr: Histogram<u64>,
+    /// Lateness when the waiter returned, before the tick was taken.
+    woken: Histogram<u64>,
     missed: u64,
     fifo: bool,
 }
 
+impl Measured {
+    fn new() -> Self {
+        Self {
+            us: UsHistogram::new(HISTOGRAM_MAX_US),
+            hdr: histogram_ns(),
+            woken: histogram_ns(),
+            missed: 0,
+            fifo: false,
+        }
+    }
+
+    fn add(&mut self, other: &Measured) -> Result<()> {
+        self.us.merge(&other.us);
+        self.hdr.add(&other.hdr).map_err(|e| anyhow!("{e:?}"))?;
+        self.woken.add(&other.woken).map_err(|e| anyhow!("{e:?}"))?;
+        self.missed += other.missed;
+        self.fifo = other.fifo;
+        Ok(())
+    }
+
+    /// The figures; `here`: measured in this process (HDR and missed ticks known).
+    fn figures(&self, here: bool) -> LoopFigures {
+        LoopFigures {
+            lateness_us: self.us.percentiles(),
+            lateness_hdr: here.then(|| Percentiles::of_ns(&self.hdr)),
+            overflows: self.us.overflows,
+            missed_ticks: here.then_some(self.missed),
+        }
+    }
+}
+
 const TICK: u64 = 1;
 
-/// Our loop, as the lidar runs it, for `loops` wake-ups.
-fn our_loop(period_ns: u64, loops: u64, priority: Option<u8>) -> Result<Measured> {
+/// Our loop, as the lidar runs it, for `loops` wake-ups. `sleeping`: the
+/// diagnostic variant, the same [`Ticker`] slept on with [`Ticker::wait`]
+/// (`clock_nanosleep`, no epoll), as a loop without inputs could.
+fn our_loop(period_ns: u64, loops: u64, priority: Option<u8>, sleeping: bool) -> Result<Measured> {
     std::thread::Builder::new()
         .name("jitter-ours".into())
         .spawn(move || -> Result<Measured> {
@@ -438,33 +480,36 @@ fn our_loop(period_ns: u64, loops: u64, priority: Option<u8>) -> Result<Measured
             let mut ticker = Ticker::new(period_ns)?;
             let mut waiter = Waiter::new()?;
             waiter.watch(&ticker, TICK)?;
-            let mut us = UsHistogram::new(HISTOGRAM_MAX_US);
-            let mut hdr = histogram_ns();
-            let mut missed = 0;
+            let mut measured = Measured::new();
+            measured.fifo = setup.fifo;
             let mut woken = 0;
             while woken < loops {
-                match waiter.next()? {
-                    Wake::Terminate => break,
-                    Wake::Ready(TICK) => {
-                        let Some((deadline, skipped)) = ticker.take() else {
-                            continue;
-                        };
-                        // Against the tick it was waiting for, as cyclictest.
-                        let cycle = stats.begin(deadline - skipped * period_ns);
-                        us.record_ns(cycle.lateness_ns());
-                        record_ns(&mut hdr, cycle.lateness_ns());
-                        missed += skipped;
-                        woken += 1;
+                let (tick, woke_ns) = if sleeping {
+                    let tick = ticker.wait();
+                    (tick, monotonic_ns())
+                } else {
+                    match waiter.wait()? {
+                        Wake::Terminate => break,
+                        Wake::Ready(TICK) => {
+                            let woke_ns = monotonic_ns();
+                            (ticker.take(), woke_ns)
+                        }
+                        Wake::Ready(_) => continue,
                     }
-                    Wake::Ready(_) => {}
-                }
+                };
+                let Some((deadline, skipped)) = tick else {
+                    continue;
+                };
+                // Against the tick it was waiting for, as cyclictest.
+                let waited_for = deadline - skipped * period_ns;
+                let cycle = stats.begin(waited_for);
+                measured.us.record_ns(cycle.lateness_ns());
+                record_ns(&mut measured.hdr, cycle.lateness_ns());
+                record_ns(&mut measured.woken, woke_ns.saturating_sub(waited_for));
+                measured.missed += skipped;
+                woken += 1;
             }
-            Ok(Measured {
-                us,
-                hdr,
-                missed,
-                fifo: setup.fifo,
-            })
+            Ok(measured)
         })
         .context("cannot start our loop's thread")?
         .join()
@@ -478,28 +523,22 @@ fn nanosleep_loop(period_ns: u64, loops: u64, priority: Option<u8>) -> Result<Me
         .name("jitter-bare".into())
         .spawn(move || -> Measured {
             let setup = setup_thread(priority, &[]);
-            let mut us = UsHistogram::new(HISTOGRAM_MAX_US);
-            let mut hdr = histogram_ns();
-            let mut missed = 0;
+            let mut measured = Measured::new();
+            measured.fifo = setup.fifo;
             let mut next = monotonic_ns() + period_ns;
             for _ in 0..loops {
                 sleep_until(next);
                 let now = monotonic_ns();
                 let late = now.saturating_sub(next);
-                us.record_ns(late);
-                record_ns(&mut hdr, late);
+                measured.us.record_ns(late);
+                record_ns(&mut measured.hdr, late);
                 next += period_ns;
                 while next <= now {
                     next += period_ns;
-                    missed += 1;
+                    measured.missed += 1;
                 }
             }
-            Measured {
-                us,
-                hdr,
-                missed,
-                fifo: setup.fifo,
-            }
+            measured
         })
         .context("cannot start the baseline's thread")?
         .join()
@@ -613,9 +652,18 @@ fn print_table(r: &JitterReport) {
     };
     line(r.baseline.name(), &r.baseline_lateness);
     line("ours (Ticker + Waiter)", &r.loop_lateness);
+    if let Some(f) = &r.ticker_sleeping {
+        line("our Ticker, clock_nanosleep", f);
+    }
     if let Some(h) = &r.loop_lateness.lateness_hdr {
         println!(
             "  ours at ns resolution: p50 {:.2} us, p99 {:.2} us, p99.9 {:.2} us, max {:.2} us",
+            h.p50_us, h.p99_us, h.p999_us, h.max_us
+        );
+    }
+    if let Some(h) = &r.loop_woken {
+        println!(
+            "  ours when epoll returned:  p50 {:.2} us, p99 {:.2} us, p99.9 {:.2} us, max {:.2} us",
             h.p50_us, h.p99_us, h.p999_us, h.max_us
         );
     }

@@ -119,6 +119,11 @@ pub struct JitterArgs {
     /// is installed.
     #[arg(long)]
     pub no_cyclictest: bool,
+    /// Also measure where our loop's time goes: its lateness when epoll
+    /// returns (before the tick is taken), and the same ticker slept on
+    /// with clock_nanosleep instead of epoll (a third loop in the rounds).
+    #[arg(long)]
+    pub diagnose: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
