@@ -30,7 +30,11 @@ fn no_shared_memory_of_the_set_is_accessible_to_other_users() {
     let entries = wait_for_shm(&set.prefix);
     assert!(!entries.is_empty(), "the set created no shared memory");
     for path in &entries {
-        let mode = std::fs::metadata(path).expect("metadata").permissions().mode() & 0o777;
+        let mode = std::fs::metadata(path)
+            .expect("metadata")
+            .permissions()
+            .mode()
+            & 0o777;
         assert_eq!(mode & 0o077, 0, "{} has mode {mode:o}", path.display());
     }
     assert!(set.stop(Duration::from_secs(10)));
@@ -43,7 +47,13 @@ impl ThrowawayUser {
     fn create() -> Option<Self> {
         let name = format!("dodgert{}", std::process::id() % 100_000);
         let ok = Command::new("useradd")
-            .args(["--system", "--no-create-home", "--shell", "/usr/sbin/nologin", &name])
+            .args([
+                "--system",
+                "--no-create-home",
+                "--shell",
+                "/usr/sbin/nologin",
+                &name,
+            ])
             .status()
             .is_ok_and(|s| s.success());
         ok.then_some(Self(name))
@@ -70,7 +80,10 @@ fn a_process_of_another_user_cannot_open_the_command_topic() {
     set.spawn(&["up", "--no-monitor", "--scenario", ENDLESS]);
     assert!(!wait_for_shm(&set.prefix).is_empty());
     // The binary under test must be reachable by the other user.
-    let dir = tempfile::Builder::new().prefix("dodger-access").tempdir().expect("dir");
+    let dir = tempfile::Builder::new()
+        .prefix("dodger-access")
+        .tempdir()
+        .expect("dir");
     let binary = dir.path().join("dodger");
     std::fs::copy(support::dodger(), &binary).expect("copy");
     std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).expect("chmod");
@@ -78,7 +91,16 @@ fn a_process_of_another_user_cannot_open_the_command_topic() {
     let output = Command::new("runuser")
         .args(["-u", &user.0, "--"])
         .arg(&binary)
-        .args(["echo", "cmd", "--count", "1", "--timeout", "3", "--prefix", &set.prefix])
+        .args([
+            "echo",
+            "cmd",
+            "--count",
+            "1",
+            "--timeout",
+            "3",
+            "--prefix",
+            &set.prefix,
+        ])
         .current_dir("/")
         .output()
         .expect("runuser runs");
