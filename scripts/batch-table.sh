@@ -25,8 +25,8 @@ row() { # label, flags...
 
 row "constant (no avoidance)" --controller constant
 row "zones (Nav2-style collision monitor)" --controller zones
-row "paper as published" --supervisor off --crossing off
-row "paper + supervisor" --supervisor on --crossing off
+row "paper as published" --supervisor off --crossing off --selector paper
+row "paper + supervisor" --supervisor on --crossing off --selector paper
 for variant in min-max product-sum; do
     for estimator in fd kf; do
         for selector in paper cpa; do
@@ -40,12 +40,11 @@ python3 - "$out" <<'PY'
 import json, sys
 rows = [json.loads(line) for line in open(sys.argv[1])]
 labels = list(dict.fromkeys(r["label"] for r in rows))
-print("| controller | K | goal | robot-fault collision | any collision | mean time to goal s | p5 min clearance m | sim s / wall s |")
-print("|---|---:|---:|---:|---:|---:|---:|---:|")
+print("| controller | K | goal | robot-fault collision | any collision | mean time to goal s | p5 min clearance m |")
+print("|---|---:|---:|---:|---:|---:|---:|")
 for label in labels:
     for r in (r for r in rows if r["label"] == label):
         t = r["mean_time_to_goal_s"]
         print(f"| {label} | {r['obstacles']} | {100*r['goal_rate']:.1f} % | {100*r['robot_fault_collision_rate']:.1f} % "
-              f"| {100*r['collision_rate']:.1f} % | {'-' if t is None else f'{t:.1f}'} | {r['p5_min_clearance_m']:.3f} "
-              f"| {r['sim_seconds_per_wall_second']:.0f} |")
+              f"| {100*r['collision_rate']:.1f} % | {'-' if t is None else f'{t:.1f}'} | {r['p5_min_clearance_m']:.3f} |")
 PY

@@ -224,7 +224,7 @@ pub struct ControllerArgs {
     #[arg(long, value_enum)]
     pub selector: Option<SelectorArg>,
     /// The safety supervisor (SPEC.md section 2b); `off` together with
-    /// `--crossing off` runs the paper as published.
+    /// `--crossing off --selector paper` runs the paper as published.
     #[arg(long, value_enum)]
     pub supervisor: Option<Switch>,
     /// The crossing planner and its detours round walkers' lanes (beyond

@@ -316,7 +316,10 @@ fn the_cpa_selector_picks_a_fast_obstacle_on_a_collision_course_over_a_nearer_on
 #[test]
 fn the_paper_selector_picks_the_nearer_obstacle_moving_away() {
     let (world, a, _, scan) = selection_world();
-    let mut tracker = tracker(TrackingConfig::default());
+    let mut tracker = tracker(TrackingConfig {
+        selector: Selector::Paper,
+        ..TrackingConfig::default()
+    });
     let out = last_output(&world, &mut tracker, scan + 1);
     assert_eq!(moving(&out).len(), 2);
     let a_track = nearest(&out, a.center_at(scan as f64 * PERIOD_S));

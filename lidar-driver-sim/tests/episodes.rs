@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use controller::tracking::Selector;
 use lidar_driver_sim::batch::{BatchOptions, run_batch};
 use lidar_driver_sim::{Episode, Policy, Scenario};
 
@@ -21,8 +22,13 @@ fn run(scenario: &Scenario, policy: Policy) -> lidar_driver_sim::EpisodeResult {
 }
 
 #[test]
-fn the_paper_scenario_reaches_its_goal_without_fault_after_stopping_for_the_obstacle() {
-    let result = run(&scenario("paper-crossing.toml"), Policy::Fuzzy);
+fn the_paper_controller_as_published_reaches_the_goal_without_fault_after_stopping_for_the_obstacle()
+ {
+    let mut paper = scenario("paper-crossing.toml");
+    paper.controller.supervisor.enabled = false;
+    paper.controller.crossing.enabled = false;
+    paper.controller.tracking.selector = Selector::Paper;
+    let result = run(&paper, Policy::Fuzzy);
     let outcome = &result.outcome;
     assert!(outcome.goal_reached, "{outcome:?}");
     assert_eq!(outcome.robot_fault_collisions, 0, "{outcome:?}");
@@ -33,6 +39,17 @@ fn the_paper_scenario_reaches_its_goal_without_fault_after_stopping_for_the_obst
         r.speed_m_s < 0.02 && r.major_id.is_some() && r.distance_mm < 1000.0 && r.time_s > 1.0
     });
     assert!(stopped_for_it, "never stopped for the obstacle");
+}
+
+#[test]
+fn the_default_controller_reaches_the_paper_goal_without_touching_the_obstacle() {
+    // The crossing planner goes round behind the walker instead of
+    // stopping in its lane, as the paper's controller does.
+    let result = run(&scenario("paper-crossing.toml"), Policy::Fuzzy);
+    let outcome = &result.outcome;
+    assert!(outcome.goal_reached, "{outcome:?}");
+    assert_eq!(outcome.collisions, 0, "{outcome:?}");
+    assert!(outcome.min_moving_clearance_m > 0.2, "{outcome:?}");
 }
 
 #[test]

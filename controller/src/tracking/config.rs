@@ -37,9 +37,11 @@ pub enum Estimator {
 #[serde(rename_all = "kebab-case")]
 pub enum Selector {
     /// The paper's Eq. 5: the smallest predicted distance at the next scan.
-    #[default]
     Paper,
-    /// The smallest distance at the closest point of approach within `cpa_horizon_s`.
+    /// The smallest distance at the closest point of approach within
+    /// `cpa_horizon_s`: the default, the best of the variants in the
+    /// simulated batches (BENCHMARKS.md).
+    #[default]
     Cpa,
 }
 
@@ -148,7 +150,7 @@ impl Default for TrackingConfig {
             kf_measurement_std_m: 0.03,
             kf_maneuver_nis: 12.0,
             kf_maneuver_speed_std_m_s: 1.0,
-            selector: Selector::Paper,
+            selector: Selector::Cpa,
             cpa_horizon_s: 2.0,
             distance_metric: DistanceMetric::Clearance,
             scanning_range_m: 1.0,
@@ -250,10 +252,10 @@ mod tests {
 
     #[test]
     fn toml_names_the_variants_in_lower_case() {
-        let text = "estimator = \"kf\"\nselector = \"cpa\"\ndistance_metric = \"center\"\n";
+        let text = "estimator = \"kf\"\nselector = \"paper\"\ndistance_metric = \"center\"\n";
         let config: TrackingConfig = parse_toml(text, "x.toml").unwrap();
         assert_eq!(config.estimator, Estimator::Kf);
-        assert_eq!(config.selector, Selector::Cpa);
+        assert_eq!(config.selector, Selector::Paper);
         assert_eq!(config.distance_metric, DistanceMetric::Center);
         assert_eq!(config.gate_m, 0.5);
     }
