@@ -85,10 +85,17 @@ const DRIVING_M_S: f64 = 0.15;
 struct BenchSet {
     prefix: String,
     child: Child,
+    /// The set's warnings and errors; kept when a trial fails, removed
+    /// with the set otherwise.
+    log: std::path::PathBuf,
+    keep_log: bool,
 }
 
 impl BenchSet {
     fn start(prefix: &str, scenario: &str) -> Result<Self> {
+        let log = std::env::temp_dir().join(format!("dodger-bench-{prefix}.log"));
+        let log_file = std::fs::File::create(&log)
+            .with_context(|| format!("cannot create {}", log.display()))?;
         let child = Command::new(std::env::current_exe()?)
             .args([
                 "up",
@@ -98,14 +105,16 @@ impl BenchSet {
                 "--scenario",
                 scenario,
             ])
-            .env("DODGER_LOG", "error")
+            .env("DODGER_LOG", "warn")
             .stdout(Stdio::null())
-            .stderr(Stdio::null())
+            .stderr(log_file)
             .spawn()
             .context("cannot start the set")?;
         Ok(Self {
             prefix: prefix.to_string(),
             child,
+            log,
+            keep_log: false,
         })
     }
 }
@@ -123,6 +132,9 @@ impl Drop for BenchSet {
         let _ = self.child.kill();
         let _ = self.child.wait();
         let _ = remove_global_segment_if_unused(&self.prefix);
+        if !self.keep_log {
+            let _ = std::fs::remove_file(&self.log);
+        }
     }
 }
 
@@ -290,7 +302,7 @@ fn trial(probe: &mut Probe, service: ServiceId, fault: Fault) -> Result<(f64, bo
                 HANG.saturating_sub(Duration::from_nanos(monotonic_ns().saturating_sub(zero_ns))),
             );
             kill(Pid::from_raw(pid as i32), Signal::SIGCONT)
-                .context("cannot resume the service")?;
+                .context("cannot resume the service: it is gone while hung")?;
             probe.wait(Duration::from_secs(3), Probe::driving)?
         }
     };
@@ -322,13 +334,24 @@ pub fn run(args: &FaultsArgs) -> Result<()> {
     for service in services {
         for fault in [Fault::Kill, Fault::Stop] {
             let prefix = format!("faults{}{}", std::process::id(), rows.len());
-            let _set = BenchSet::start(&prefix, &args.scenario)?;
+            let mut set = BenchSet::start(&prefix, &args.scenario)?;
             let bus = Bus::open(&prefix, "bench")?;
             let mut probe = Probe::new(&bus)?;
             let mut times = Vec::new();
             let mut recovered = 0;
             for _ in 0..args.trials {
-                let (time_ms, ok) = trial(&mut probe, service, fault)?;
+                let (time_ms, ok) = match trial(&mut probe, service, fault) {
+                    Ok(result) => result,
+                    Err(error) => {
+                        set.keep_log = true;
+                        let log = set.log.display().to_string();
+                        return Err(error.context(format!(
+                            "{} {fault:?} trial {} failed; the set's log is {log}",
+                            service.name(),
+                            times.len() + 1
+                        )));
+                    }
+                };
                 times.push(time_ms);
                 recovered += usize::from(ok);
                 if !args.json {
