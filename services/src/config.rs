@@ -232,7 +232,10 @@ pub struct RealtimeSection {
 #[serde(deny_unknown_fields, default)]
 pub struct LauncherConfig {
     /// First restart delay after a service died, ms; doubled on each death
-    /// in a row up to `restart_backoff_max_ms`.
+    /// in a row up to `restart_backoff_max_ms`. Longer than the input
+    /// deadlines and `timing.command_timeout_ms`, so the wheels are stopped
+    /// by the fail-safe before a replacement (which starts with no tracks
+    /// and no history) takes over.
     pub restart_backoff_min_ms: u64,
     /// Longest restart delay, ms.
     pub restart_backoff_max_ms: u64,
@@ -243,7 +246,7 @@ pub struct LauncherConfig {
 impl Default for LauncherConfig {
     fn default() -> Self {
         Self {
-            restart_backoff_min_ms: 100,
+            restart_backoff_min_ms: 300,
             restart_backoff_max_ms: 2000,
             monitor: true,
         }
