@@ -1101,29 +1101,14 @@ enum Wait {
 mod tests {
     use super::*;
     use crate::supervisor::SupervisorConfig;
-    use ipc_types::{TRACK_CLASSIFIED, TRACK_MOVING, TRACK_SEEN, Zeroable};
+    use ipc_types::Zeroable;
 
     fn track(x: f64, y: f64, vx: f64, vy: f64) -> Track {
-        Track {
-            x_m: x,
-            y_m: y,
-            vx_m_s: vx,
-            vy_m_s: vy,
-            radius_m: 0.25,
-            age_scans: 100,
-            flags: TRACK_MOVING | TRACK_SEEN | TRACK_CLASSIFIED,
-            predicted_x_m: x + vx * 0.05,
-            predicted_y_m: y + vy * 0.05,
-            ..Track::default()
-        }
+        crate::test_support::walker(x, y, vx, vy, 100)
     }
 
     fn robot(v: f64) -> RobotState {
-        RobotState {
-            pose: Pose2::default(),
-            v_m_s: v,
-            omega_rad_s: 0.0,
-        }
+        crate::test_support::robot_at_origin(v)
     }
 
     fn open_space() -> FreeSpace {

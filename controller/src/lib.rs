@@ -63,6 +63,8 @@ pub mod robot;
 pub mod route;
 pub mod steering;
 pub mod supervisor;
+#[cfg(test)]
+mod test_support;
 pub mod tracking;
 pub mod traffic;
 pub mod velocity;

@@ -556,8 +556,7 @@ impl Supervisor {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Pose2;
-    use ipc_types::{TRACK_CLASSIFIED, TRACK_MOVING, TRACK_SEEN};
+    use ipc_types::TRACK_SEEN;
 
     fn supervisor() -> Supervisor {
         Supervisor::new(SupervisorConfig::default(), &RobotParams::default())
@@ -568,24 +567,11 @@ mod tests {
     }
 
     fn walker(x: f64, y: f64, vx: f64, vy: f64) -> Track {
-        Track {
-            x_m: x,
-            y_m: y,
-            vx_m_s: vx,
-            vy_m_s: vy,
-            radius_m: 0.25,
-            age_scans: 50,
-            flags: TRACK_MOVING | TRACK_SEEN | TRACK_CLASSIFIED,
-            ..Track::default()
-        }
+        crate::test_support::walker(x, y, vx, vy, 50)
     }
 
     fn robot(v: f64) -> RobotState {
-        RobotState {
-            pose: Pose2::default(),
-            v_m_s: v,
-            omega_rad_s: 0.0,
-        }
+        crate::test_support::robot_at_origin(v)
     }
 
     #[test]

@@ -430,7 +430,7 @@ impl Traffic {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ipc_types::{TRACK_CLASSIFIED, TRACK_MOVING, TRACK_SEEN};
+    use ipc_types::TRACK_SEEN;
 
     fn params() -> TrafficParams {
         TrafficParams {
@@ -445,16 +445,7 @@ mod tests {
     }
 
     fn walker(x: f64, y: f64, vx: f64, vy: f64) -> Track {
-        Track {
-            x_m: x,
-            y_m: y,
-            vx_m_s: vx,
-            vy_m_s: vy,
-            radius_m: 0.25,
-            age_scans: 20,
-            flags: TRACK_MOVING | TRACK_SEEN | TRACK_CLASSIFIED,
-            ..Track::default()
-        }
+        crate::test_support::walker(x, y, vx, vy, 20)
     }
 
     /// A walker going back and forth on x = 1 between y = -1 and y = 2 at 1 m/s.
