@@ -17,7 +17,10 @@ pub enum CentreEstimate {
     #[default]
     Mean,
     /// The disc whose near side the cluster is, from the angle it fills and
-    /// its nearest range; a cluster with a hidden end keeps the mean.
+    /// its nearest range; a cluster with a hidden end keeps the mean. Not
+    /// the default: a box's flat side seen from close by fits a disc whose
+    /// centre slides as the robot drives past, so a parked box can seem to
+    /// move.
     Disc,
 }
 
