@@ -1,6 +1,7 @@
 //! The monitor against the real service set: every row is reported, a
-//! stage slowed on purpose shows up in its own hop only, and a restarted
-//! service keeps its histograms.
+//! stage slowed on purpose shows up in its own hop only, a restarted
+//! service keeps its histograms, and the report on disk survives a SIGKILL
+//! of the monitor and is there after SIGTERM.
 
 mod support;
 
@@ -9,7 +10,7 @@ use std::time::{Duration, Instant};
 use ipc_types::{ServiceId, StageTiming, topic};
 use monitor::{Measure, Report, report_file};
 use services::runtime::ipc::Bus;
-use support::{TestSet, shm_entries};
+use support::{TestSet, processes_with, shm_entries};
 
 const HOPS: [&str; 3] = [
     "lidar->tracker",
@@ -142,6 +143,58 @@ fn the_monitor_keeps_its_histograms_across_a_service_restart() {
     assert!(count_of(&after) > before);
     drop((timing, bus));
     assert!(set.stop(Duration::from_secs(10)));
+    assert!(
+        shm_entries(&set.prefix).is_empty(),
+        "left: {:?}",
+        shm_entries(&set.prefix)
+    );
+}
+
+#[test]
+fn the_report_on_disk_survives_a_sigkill_of_the_monitor_and_is_there_after_sigterm() {
+    let mut set = TestSet::new("monkill");
+    let report_dir = set.dir.path().join("report");
+    let report_setting = format!("monitor.report_dir={:?}", report_dir.display().to_string());
+    set.spawn(&["up", "--set", &report_setting]);
+    let read = || Report::read(&report_file(&report_dir)).ok();
+    let cycles = |r: &Report| {
+        r.row("tracker", Measure::CycleRun)
+            .map_or(0, |row| row.count)
+    };
+
+    // The monitor has written a report with a few seconds in it.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < deadline && read().is_none_or(|r| cycles(&r) < 40) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let before = read().map(|r| cycles(&r)).unwrap_or(0);
+    assert!(before >= 40, "no report with the tracker in it");
+
+    // SIGKILL of the monitor: the file it wrote last is whole (written
+    // aside and renamed), so what was reported is still there.
+    let monitor: Vec<i32> = processes_with(&set.prefix)
+        .into_iter()
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .is_ok_and(|c| String::from_utf8_lossy(&c).contains("service\0monitor"))
+        })
+        .collect();
+    assert_eq!(monitor.len(), 1, "one monitor process: {monitor:?}");
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(monitor[0]),
+        nix::sys::signal::Signal::SIGKILL,
+    )
+    .expect("kill");
+    let kept = read().expect("the report parses after the SIGKILL");
+    assert!(cycles(&kept) >= before, "{} < {before}", cycles(&kept));
+
+    // SIGTERM of the set: the restarted monitor's report is on disk when
+    // the set has stopped (written every second and on the way out).
+    std::fs::remove_file(report_file(&report_dir)).expect("remove the report");
+    std::thread::sleep(Duration::from_secs(2));
+    assert!(set.stop(Duration::from_secs(10)));
+    let last = read().expect("a report written at the end");
+    assert!(last.row("tracker", Measure::CycleRun).is_some());
     assert!(
         shm_entries(&set.prefix).is_empty(),
         "left: {:?}",
