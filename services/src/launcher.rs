@@ -515,11 +515,12 @@ impl Timeline {
 }
 
 fn write_effective_config(config: &ServiceConfig) -> Result<PathBuf, LaunchError> {
-    let path = std::env::temp_dir().join(format!(
-        "dodger-{}-{}.toml",
-        crate::runtime::ipc::file_prefix(&config.prefix),
-        std::process::id()
-    ));
+    let stem = format!(
+        "dodger-{}-",
+        crate::runtime::ipc::file_prefix(&config.prefix)
+    );
+    remove_configs_of_dead_launchers(&stem);
+    let path = std::env::temp_dir().join(format!("{stem}{}.toml", std::process::id()));
     let error = |reason: String| LaunchError::ConfigFile {
         path: path.display().to_string(),
         reason,
@@ -527,6 +528,29 @@ fn write_effective_config(config: &ServiceConfig) -> Result<PathBuf, LaunchError
     let text = toml::to_string(config).map_err(|e| error(e.to_string()))?;
     std::fs::write(&path, text).map_err(|e| error(e.to_string()))?;
     Ok(path)
+}
+
+/// Removes the `{stem}{pid}.toml` files of launchers that are gone (a
+/// SIGKILLed launcher cannot remove its own).
+fn remove_configs_of_dead_launchers(stem: &str) {
+    let Ok(entries) = std::fs::read_dir(std::env::temp_dir()) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix(stem))
+            .and_then(|rest| rest.strip_suffix(".toml"))
+            .and_then(|pid| pid.parse::<i32>().ok())
+        else {
+            continue;
+        };
+        // Signal 0 only asks whether the process exists.
+        if kill(Pid::from_raw(pid), None) == Err(nix::errno::Errno::ESRCH) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
 }
 
 struct RemoveOnDrop(PathBuf);

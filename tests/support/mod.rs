@@ -208,6 +208,20 @@ impl Drop for TestSet {
         for path in shm_entries(&self.prefix) {
             let _ = std::fs::remove_file(path);
         }
+        // The effective configuration a killed launcher left behind.
+        let stem = format!(
+            "dodger-{}-",
+            services::runtime::ipc::file_prefix(&self.prefix)
+        );
+        for entry in std::fs::read_dir(std::env::temp_dir())
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            if entry.file_name().to_string_lossy().starts_with(&stem) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
     }
 }
 
