@@ -15,26 +15,37 @@ use support::{TestSet, processes_with, shm_entries};
 const ENDLESS: &str = "scenarios/endless-square.toml";
 
 /// Waits up to `limit` for the robot to drive (applied wheel speed above 0.15 m/s).
+///
+/// The subscriber is opened again every 2 s while nothing arrives: one
+/// opened while a starting launcher is still removing a killed run's dead
+/// nodes can attach to the stale service and never hear the new actuator.
 fn wait_driving(prefix: &str, limit: Duration) -> bool {
-    let Ok(bus) = Bus::open(prefix, "test") else {
-        return false;
-    };
-    let Ok(mut actuator) = bus.subscriber::<ActuatorState>(topic::ACTUATOR) else {
-        return false;
-    };
     let deadline = Instant::now() + limit;
     while Instant::now() < deadline {
-        while let Ok(Some(a)) = actuator.receive() {
-            if a.message()
-                .applied_left_m_s
-                .abs()
-                .max(a.message().applied_right_m_s.abs())
-                > 0.15
-            {
-                return true;
+        let attempt_end = deadline.min(Instant::now() + Duration::from_secs(2));
+        let Ok(bus) = Bus::open(prefix, "test") else {
+            std::thread::sleep(Duration::from_millis(100));
+            continue;
+        };
+        let Ok(mut actuator) = bus.subscriber::<ActuatorState>(topic::ACTUATOR) else {
+            std::thread::sleep(Duration::from_millis(100));
+            continue;
+        };
+        let mut heard = false;
+        while Instant::now() < attempt_end || (heard && Instant::now() < deadline) {
+            while let Ok(Some(a)) = actuator.receive() {
+                heard = true;
+                if a.message()
+                    .applied_left_m_s
+                    .abs()
+                    .max(a.message().applied_right_m_s.abs())
+                    > 0.15
+                {
+                    return true;
+                }
             }
+            std::thread::sleep(Duration::from_millis(10));
         }
-        std::thread::sleep(Duration::from_millis(10));
     }
     false
 }
