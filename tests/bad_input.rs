@@ -359,9 +359,8 @@ fn assert_played(output: &Output, summary: Option<&serde_json::Value>, lists: u6
     assert!(seen >= lists, "{seen} lists: {summary:#}");
 }
 
-/// How long a replay of an unreadable recording is given: today the lidar
-/// process fails, the launcher restarts it with backoff (the other stages
-/// hold the robot) and the run ends by this limit (see RELIABILITY.md).
+/// How long a replay of an unreadable recording is given (it is refused
+/// before the set starts, so the limit is never reached).
 const UNREADABLE_S: u32 = 3;
 
 /// Checks that a replay of an unreadable recording said why, naming the
@@ -373,9 +372,8 @@ fn assert_replay_refused(
     parts: &[&str],
 ) {
     let message = stderr(output);
-    // 0 after the time limit today; 2 once the launcher checks the
-    // recording before it starts the set.
-    assert!(matches!(output.status.code(), Some(0 | 2)), "{message}");
+    // `dodger run` reads the recording before it starts the set.
+    assert_eq!(output.status.code(), Some(2), "{message}");
     for part in parts {
         assert!(message.contains(part), "`{part}` missing in: {message}");
     }
@@ -430,10 +428,7 @@ fn replaying_an_empty_bag_exits_with_an_error_naming_the_file() {
 }
 
 #[test]
-#[ignore = "the launcher starts the set before the recording is read (RELIABILITY.md, Bad input)"]
 fn replaying_an_unreadable_recording_exits_at_once_with_status_2() {
-    // What the issue asks for; run with `--ignored` once `dodger run` opens
-    // the recording before it starts anything.
     let mut set = TestSet::new("rpstatus2");
     let log = write(&set, "empty.log", "");
     let (output, summary) = replay(&mut set, &log, 30);

@@ -5,10 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use monitor::{Measure, Report, report_file};
-use services::config::{ServiceConfig, load};
+use services::config::{DriverKind, ServiceConfig, load};
 use services::launcher::{LaunchOptions, RunMode, RunSummary, launch};
 use services::runtime::{logging, waiter};
 
+use super::InputError;
 use crate::cli::{DriverArg, RunArgs, SetArgs};
 
 /// Runs one episode and prints its outcome and latencies.
@@ -64,6 +65,7 @@ fn start(args: &SetArgs, mode: RunMode) -> Result<(RunSummary, Option<Report>)> 
     waiter::block_termination_signals()?;
     let _log = logging::init(super::log_level());
     let config = set_config(args)?;
+    check_recording(&config)?;
     let executable = std::env::current_exe().context("cannot find the dodger executable")?;
     // The monitor writes its report here; the summary reads it at the end.
     let report_dir = match &config.monitor.report_dir {
@@ -96,6 +98,23 @@ fn start(args: &SetArgs, mode: RunMode) -> Result<(RunSummary, Option<Report>)> 
         let _ = std::fs::remove_dir_all(&report_dir);
     }
     Ok((summary, report))
+}
+
+/// A replay's recording is read once before anything starts, so that a
+/// missing, empty or unreadable file is an error (exit status 2) naming it,
+/// not a set whose lidar fails until the time limit.
+fn check_recording(config: &ServiceConfig) -> Result<()> {
+    if config.lidar.driver != DriverKind::Replay {
+        return Ok(());
+    }
+    let Some(path) = config.lidar.log.as_deref() else {
+        return Err(InputError(
+            "the replay driver needs a recording: --log F (or lidar.log in dodger.toml)".into(),
+        )
+        .into());
+    };
+    services::replay::Recording::open(path).map_err(|e| InputError(e.to_string()))?;
+    Ok(())
 }
 
 fn print_summary(summary: &RunSummary, report: Option<&Report>) {

@@ -9,6 +9,10 @@
 //! ahead of the wall clock; the actuator has no wheels in a replay, so no
 //! watchdog reads them.
 //!
+//! The recording starts once the scan topic has a subscriber (the tracker),
+//! or after [`SUBSCRIBER_WAIT_NS`] without one, so that a loaded machine
+//! starting the tracker late loses none of the first scans.
+//!
 //! Its progress (scans published, finished) goes out on the driver status
 //! topic, `sim/status`, where the launcher sees the end of the recording.
 
@@ -23,6 +27,8 @@ use crate::stage::StageError;
 
 /// Poll period of the replay: how late an event may be published, ns.
 const TICK_NS: u64 = 2_000_000;
+/// Longest wait for a subscriber to the scans before playing anyway, ns.
+pub const SUBSCRIBER_WAIT_NS: u64 = 5_000_000_000;
 
 /// A recording as a lidar driver.
 pub struct ReplayDriver {
@@ -31,6 +37,7 @@ pub struct ReplayDriver {
     speed: f64,
     first_event_ns: u64,
     start_ns: Option<u64>,
+    first_tick_ns: Option<u64>,
     odometry: TopicPublisher<Odometry>,
     status: TopicPublisher<SimStatus>,
     scans_published: u64,
@@ -62,6 +69,7 @@ impl ReplayDriver {
             speed,
             first_event_ns,
             start_ns: None,
+            first_tick_ns: None,
             odometry: bus.publisher(topic::ODOM)?,
             status: bus.publisher(topic::SIM_STATUS)?,
             scans_published: 0,
@@ -85,6 +93,12 @@ impl LidarDriver for ReplayDriver {
         now_ns: u64,
         scans: &mut TopicPublisher<LaserScan>,
     ) -> Result<TickOutcome, StageError> {
+        if self.start_ns.is_none() {
+            let first_tick = *self.first_tick_ns.get_or_insert(now_ns);
+            if scans.subscribers() == 0 && now_ns.saturating_sub(first_tick) < SUBSCRIBER_WAIT_NS {
+                return Ok(TickOutcome::default());
+            }
+        }
         let start = *self.start_ns.get_or_insert(now_ns);
         let mut outcome = TickOutcome::default();
         while let Some(event) = self.events.get(self.next) {

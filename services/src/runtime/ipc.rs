@@ -227,6 +227,7 @@ impl Bus {
         Ok(TopicPublisher {
             publisher,
             notifier,
+            service: data,
             seq: 0,
             topic: full,
         })
@@ -369,6 +370,7 @@ pub fn live_nodes(config: &Config) -> usize {
 pub struct TopicPublisher<T: Message> {
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
+    service: PortFactoryPubSub<T>,
     seq: u64,
     topic: String,
 }
@@ -400,6 +402,12 @@ impl<T: Message> TopicPublisher<T> {
     /// Messages published so far.
     pub fn published(&self) -> u64 {
         self.seq
+    }
+
+    /// Subscribers connected to the topic now (reads the service's shared
+    /// state; no allocation).
+    pub fn subscribers(&self) -> usize {
+        self.service.dynamic_config().number_of_subscribers()
     }
 
     fn error(&self, action: &'static str, e: impl std::fmt::Debug) -> BusError {
