@@ -14,7 +14,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use support::{TestSet, output_within, processes_with, root, shm_entries};
+use support::{TestSet, output_within, processes_with, root};
 
 /// How long a command that must fail at once may take before the test gives up.
 const QUICK: Duration = Duration::from_secs(30);
@@ -129,11 +129,7 @@ fn a_bad_dodger_toml_stops_dodger_run_before_any_process_or_shared_memory_exists
     let output = run_with_config(&mut set, "[timing]\ncommand_timeout_ms = 1\n");
     assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
     assert!(processes_with(&set.prefix).is_empty());
-    assert!(
-        shm_entries(&set.prefix).is_empty(),
-        "{:?}",
-        shm_entries(&set.prefix)
-    );
+    set.assert_no_shm_left();
 }
 
 #[test]
@@ -167,11 +163,7 @@ fn the_tracker_service_exits_2_on_a_bad_dodger_toml_before_opening_shared_memory
             "allowed 1 <= value <= 100",
         ],
     );
-    assert!(
-        shm_entries(&set.prefix).is_empty(),
-        "{:?}",
-        shm_entries(&set.prefix)
-    );
+    set.assert_no_shm_left();
 }
 
 // --- Scenario files -----------------------------------------------------------
@@ -381,11 +373,7 @@ fn assert_replay_refused(
         assert_eq!(summary["run"]["tracks"], 0, "{summary:#}");
     }
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
-    assert!(
-        shm_entries(&set.prefix).is_empty(),
-        "{:?}",
-        shm_entries(&set.prefix)
-    );
+    set.assert_no_shm_left();
 }
 
 /// A CARMEN `FLASER` line: 181 beams 2 m away but a 0.5 m object at 60 to

@@ -108,11 +108,7 @@ fn a_killed_launcher_takes_its_services_down_and_the_next_start_runs_normally() 
     );
     assert!(set.stop(Duration::from_secs(10)));
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
-    assert!(
-        shm_entries(&set.prefix).is_empty(),
-        "left: {:?}",
-        shm_entries(&set.prefix)
-    );
+    set.assert_no_shm_left();
 }
 
 #[test]
@@ -157,11 +153,7 @@ fn after_killing_everything_at_once_a_normal_start_works_and_leaves_only_its_own
     );
     assert!(set.stop(Duration::from_secs(10)));
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
-    assert!(
-        shm_entries(&set.prefix).is_empty(),
-        "left: {:?}",
-        shm_entries(&set.prefix)
-    );
+    set.assert_no_shm_left();
 }
 
 #[test]

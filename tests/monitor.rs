@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use ipc_types::{ServiceId, StageTiming, topic};
 use monitor::{Measure, Report, report_file};
 use services::runtime::ipc::Bus;
-use support::{TestSet, processes_with, shm_entries};
+use support::{TestSet, processes_with};
 
 const HOPS: [&str; 3] = [
     "lidar->tracker",
@@ -62,7 +62,7 @@ fn the_report_holds_every_hop_and_every_service() {
         );
         assert!(report.counters.contains_key(service), "{service}");
     }
-    assert!(shm_entries(&set.prefix).is_empty());
+    set.assert_no_shm_left();
 }
 
 #[test]
@@ -143,11 +143,7 @@ fn the_monitor_keeps_its_histograms_across_a_service_restart() {
     assert!(count_of(&after) > before);
     drop((timing, bus));
     assert!(set.stop(Duration::from_secs(10)));
-    assert!(
-        shm_entries(&set.prefix).is_empty(),
-        "left: {:?}",
-        shm_entries(&set.prefix)
-    );
+    set.assert_no_shm_left();
 }
 
 #[test]
@@ -195,9 +191,5 @@ fn the_report_on_disk_survives_a_sigkill_of_the_monitor_and_is_there_after_sigte
     assert!(set.stop(Duration::from_secs(10)));
     let last = read().expect("a report written at the end");
     assert!(last.row("tracker", Measure::CycleRun).is_some());
-    assert!(
-        shm_entries(&set.prefix).is_empty(),
-        "left: {:?}",
-        shm_entries(&set.prefix)
-    );
+    set.assert_no_shm_left();
 }

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use ipc_types::{ActuatorState, ServiceId, StageTiming, VelocityCommand, topic};
 use services::runtime::ipc::Bus;
-use support::{TestSet, data_dir, shm_entries};
+use support::{TestSet, data_dir};
 
 fn summary(set: &TestSet, output: &std::process::Output) -> serde_json::Value {
     assert!(
@@ -57,11 +57,7 @@ fn the_paper_scenario_through_the_service_set_reaches_the_goal_after_waiting() {
         "{summary:#}"
     );
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
-    assert!(
-        shm_entries(&set.prefix).is_empty(),
-        "left: {:?}",
-        shm_entries(&set.prefix)
-    );
+    set.assert_no_shm_left();
 }
 
 #[test]
@@ -117,11 +113,7 @@ fn a_replay_of_the_tracking_bag_reports_moving_tracks_while_the_people_walk_by()
         seconds_with_movers >= 18,
         "moving tracks in only {seconds_with_movers} of the 36 s: {by_second:?}"
     );
-    assert!(
-        shm_entries(&set.prefix).is_empty(),
-        "left: {:?}",
-        shm_entries(&set.prefix)
-    );
+    set.assert_no_shm_left();
 }
 
 /// Waits up to `limit` for `condition`, polling.
@@ -208,9 +200,5 @@ fn killing_the_fuzzy_controller_stops_the_wheels_within_the_command_timeout() {
         "the launcher did not stop on SIGTERM"
     );
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
-    assert!(
-        shm_entries(&set.prefix).is_empty(),
-        "left: {:?}",
-        shm_entries(&set.prefix)
-    );
+    set.assert_no_shm_left();
 }

@@ -174,6 +174,12 @@ impl TestSet {
         false
     }
 
+    /// Fails the test if anything of the set's prefix is left in `/dev/shm`.
+    pub fn assert_no_shm_left(&self) {
+        let left = shm_entries(&self.prefix);
+        assert!(left.is_empty(), "left: {left:?}");
+    }
+
     /// Waits up to `limit` for the set's processes to be gone.
     pub fn wait_for_no_processes(&self, limit: Duration) -> Vec<i32> {
         let deadline = Instant::now() + limit;
