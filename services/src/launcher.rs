@@ -514,11 +514,14 @@ impl Timeline {
     }
 }
 
+/// The start of the name of the effective-configuration files the
+/// launchers of `prefix` write in the temp folder (`{stem}{pid}.toml`).
+pub fn effective_config_stem(prefix: &str) -> String {
+    format!("dodger-{}-", crate::runtime::ipc::file_prefix(prefix))
+}
+
 fn write_effective_config(config: &ServiceConfig) -> Result<PathBuf, LaunchError> {
-    let stem = format!(
-        "dodger-{}-",
-        crate::runtime::ipc::file_prefix(&config.prefix)
-    );
+    let stem = effective_config_stem(&config.prefix);
     remove_configs_of_dead_launchers(&stem);
     let path = std::env::temp_dir().join(format!("{stem}{}.toml", std::process::id()));
     let error = |reason: String| LaunchError::ConfigFile {

@@ -215,10 +215,7 @@ impl Drop for TestSet {
             let _ = std::fs::remove_file(path);
         }
         // The effective configuration a killed launcher left behind.
-        let stem = format!(
-            "dodger-{}-",
-            services::runtime::ipc::file_prefix(&self.prefix)
-        );
+        let stem = services::launcher::effective_config_stem(&self.prefix);
         for entry in std::fs::read_dir(std::env::temp_dir())
             .into_iter()
             .flatten()

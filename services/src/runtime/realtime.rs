@@ -38,21 +38,30 @@ pub struct RealtimeReport {
     pub warnings: Vec<String>,
 }
 
+/// Puts the calling thread on SCHED_FIFO at `priority`; the error says why
+/// the system refused.
+pub fn set_fifo(priority: u8) -> Result<(), String> {
+    let value = ThreadPriorityValue::try_from(priority).map_err(|e| e.to_string())?;
+    set_thread_priority_and_policy(
+        thread_native_id(),
+        ThreadPriority::Crossplatform(value),
+        ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+    )
+    .map_err(|e| format!("{e:?}"))
+}
+
+/// Restricts the calling process to `cpus`.
+pub fn set_affinity(cpus: &[usize]) -> nix::Result<()> {
+    let mut set = CpuSet::new();
+    cpus.iter().try_for_each(|&cpu| set.set(cpu))?;
+    sched_setaffinity(Pid::from_raw(0), &set)
+}
+
 /// Applies `config` to the calling thread and process.
 pub fn apply(config: &RealtimeConfig) -> RealtimeReport {
     let mut report = RealtimeReport::default();
     if let Some(priority) = config.fifo_priority {
-        let result = ThreadPriorityValue::try_from(priority)
-            .map_err(|e| e.to_string())
-            .and_then(|value| {
-                set_thread_priority_and_policy(
-                    thread_native_id(),
-                    ThreadPriority::Crossplatform(value),
-                    ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
-                )
-                .map_err(|e| format!("{e:?}"))
-            });
-        match result {
+        match set_fifo(priority) {
             Ok(()) => report.fifo = true,
             Err(e) => report.warnings.push(format!(
                 "SCHED_FIFO priority {priority} not permitted ({e}); running on the normal scheduler \
@@ -61,13 +70,7 @@ pub fn apply(config: &RealtimeConfig) -> RealtimeReport {
         }
     }
     if !config.cpus.is_empty() {
-        let mut set = CpuSet::new();
-        let result = config
-            .cpus
-            .iter()
-            .try_for_each(|&cpu| set.set(cpu))
-            .and_then(|()| sched_setaffinity(Pid::from_raw(0), &set));
-        match result {
+        match set_affinity(&config.cpus) {
             Ok(()) => report.pinned = true,
             Err(e) => report.warnings.push(format!(
                 "CPU affinity {:?} not set ({e}); running on every CPU",

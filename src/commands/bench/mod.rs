@@ -24,13 +24,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use hdrhistogram::Histogram;
-use nix::sched::{CpuSet, sched_setaffinity};
 use nix::unistd::Pid;
 use serde::{Deserialize, Serialize};
-use thread_priority::{
-    RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
-    set_thread_priority_and_policy, thread_native_id,
-};
+use services::runtime::realtime;
 
 /// The payload of the bare hop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
@@ -245,22 +241,12 @@ pub struct ThreadSetup {
 
 /// Puts the calling thread on SCHED_FIFO `priority` (if given) and on
 /// `cpus` (if any), reporting what the system refused. The bare baselines
-/// use this instead of our runtime's `realtime::apply`, which they measure
-/// against.
+/// use this instead of our runtime's `realtime::apply` (no memory locking,
+/// no configuration); the two system calls are the runtime's.
 pub fn setup_thread(priority: Option<u8>, cpus: &[usize]) -> ThreadSetup {
     let mut setup = ThreadSetup::default();
     if let Some(priority) = priority {
-        let result = ThreadPriorityValue::try_from(priority)
-            .map_err(|e| e.to_string())
-            .and_then(|value| {
-                set_thread_priority_and_policy(
-                    thread_native_id(),
-                    ThreadPriority::Crossplatform(value),
-                    ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
-                )
-                .map_err(|e| format!("{e:?}"))
-            });
-        match result {
+        match realtime::set_fifo(priority) {
             Ok(()) => setup.fifo = true,
             Err(e) => setup
                 .warnings
@@ -268,12 +254,7 @@ pub fn setup_thread(priority: Option<u8>, cpus: &[usize]) -> ThreadSetup {
         }
     }
     if !cpus.is_empty() {
-        let mut set = CpuSet::new();
-        match cpus
-            .iter()
-            .try_for_each(|&cpu| set.set(cpu))
-            .and_then(|()| sched_setaffinity(Pid::from_raw(0), &set))
-        {
+        match realtime::set_affinity(cpus) {
             Ok(()) => setup.pinned = true,
             Err(e) => setup
                 .warnings
