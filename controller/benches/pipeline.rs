@@ -9,9 +9,9 @@ mod support;
 use std::hint::black_box;
 
 use controller::geometry::RobotState;
+use controller::perception::Tracker;
 use controller::pipeline::{ControllerConfig, Pipeline};
 use controller::robot::RobotParams;
-use controller::tracking::Tracker;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use ipc_types::{LaserScan, TrackedObstacles, VelocityCommand, Zeroable};
 use nalgebra::Point2;

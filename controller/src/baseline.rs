@@ -11,10 +11,10 @@ use ipc_types::{
 };
 
 use crate::geometry::{Pose2, RobotState};
-use crate::path::PathFollower;
 use crate::pipeline::ScanController;
+use crate::planning::path::PathFollower;
+use crate::planning::steering::{Steering, SteeringConfig};
 use crate::robot::RobotParams;
-use crate::steering::{Steering, SteeringConfig};
 
 /// The speed both baselines drive at when nothing stops them: the fuzzy
 /// controller's "average" (5 units at the default `speed_scale` 0.1), m/s.

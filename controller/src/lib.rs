@@ -1,26 +1,21 @@
 //! The algorithms of dodger (ALGORITHM.md), pure and deterministic, with no IPC.
 //!
-//! - [`tracking`]: scan to tracks, the major obstacle and the controller
+//! - [`perception`]: scan to tracks, the major obstacle and the controller
 //!   inputs (ALGORITHM.md section 1), and the free space for steering;
 //! - [`fuzzy`]: a general Sugeno engine whose default rule base is the
 //!   paper's (section 2);
-//! - [`supervisor`]: the stopping-distance speed cap (section 2b);
-//! - [`crossing`]: the crossing planner: candidate motions rolled out
-//!   against the predicted traffic, so the robot crosses behind walkers,
-//!   goes round them or waits outside their lanes (beyond ALGORITHM.md);
-//! - [`traffic`]: lane memory: where moving obstacles walk back and forth
-//!   (beyond ALGORITHM.md);
-//! - [`route`]: detours round the ends of the lanes in the way (beyond
-//!   ALGORITHM.md);
-//! - [`steering`] and [`path`]: local target and Eq. 1 (section 3);
+//! - [`safety`]: the supervisor's stopping-distance speed cap (section 2b);
+//! - [`planning`]: the crossing planner, lane memory, detours round lane
+//!   ends (beyond ALGORITHM.md), the local target and Eq. 1 (section 3);
 //! - [`velocity`]: the fuzzy velocity controller stage built from those;
 //! - [`pipeline`]: both stages in one call, and [`pipeline::ControllerConfig`],
 //!   the configuration every stage is built from;
 //! - [`baseline`]: constant speed and speed zones, for comparison;
-//! - [`odometry`]: dead reckoning from wheel speeds;
-//! - [`drive`]: the differential drive's forward model every look-ahead
-//!   uses; [`scan_points`]: the scan's points near the robot, which no
-//!   motion may reach.
+//! - the models every part shares: [`geometry`] (poses and states),
+//!   [`robot`] (its size and limits), [`drive`] (the differential drive's
+//!   forward model every look-ahead uses), [`odometry`] (dead reckoning from
+//!   wheel speeds), [`scan_points`] (the scan's points near the robot, which
+//!   no motion may reach).
 //!
 //! Messages in and out are the fixed-size structs of `ipc-types`, so the
 //! services write them straight into shared memory. Every stage allocates in
@@ -56,20 +51,16 @@
 
 pub mod baseline;
 pub mod config;
-pub mod crossing;
 pub mod drive;
 pub mod fuzzy;
 pub mod geometry;
 pub mod odometry;
-pub mod path;
+pub mod perception;
 pub mod pipeline;
+pub mod planning;
 pub mod robot;
-pub mod route;
+pub mod safety;
 pub mod scan_points;
-pub mod steering;
-pub mod supervisor;
 #[cfg(test)]
 mod test_support;
-pub mod tracking;
-pub mod traffic;
 pub mod velocity;

@@ -14,12 +14,12 @@ use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, InvalidValue};
-use crate::crossing::CrossingConfig;
 use crate::geometry::RobotState;
+use crate::perception::{Tracker, TrackingConfig};
+use crate::planning::crossing::CrossingConfig;
+use crate::planning::steering::SteeringConfig;
 use crate::robot::RobotParams;
-use crate::steering::SteeringConfig;
-use crate::supervisor::SupervisorConfig;
-use crate::tracking::{Tracker, TrackingConfig};
+use crate::safety::SupervisorConfig;
 use crate::velocity::{FuzzyConfig, VelocityConfig, VelocityController};
 
 /// The controller's parameters (ALGORITHM.md): the `[controller]` table of a
@@ -36,7 +36,7 @@ pub struct ControllerConfig {
     pub steering: SteeringConfig,
     /// The safety supervisor (section 2b).
     pub supervisor: SupervisorConfig,
-    /// The crossing check (beyond ALGORITHM.md; see [`crate::crossing`]).
+    /// The crossing check (beyond ALGORITHM.md; see [`crate::planning::crossing`]).
     pub crossing: CrossingConfig,
 }
 

@@ -17,15 +17,15 @@ use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, InvalidValue, check_positive};
-use crate::crossing::{Crossing, CrossingConfig};
 use crate::fuzzy::{Aggregation, AndOperator, Evaluation, FuzzyEngine};
 use crate::geometry::{Pose2, RobotState};
-use crate::path::PathFollower;
+use crate::planning::crossing::{Crossing, CrossingConfig};
+use crate::planning::path::PathFollower;
+use crate::planning::route::Route;
+use crate::planning::steering::{LocalTarget, Steering, SteeringConfig, WheelCommand};
+use crate::planning::traffic::Traffic;
 use crate::robot::RobotParams;
-use crate::route::Route;
-use crate::steering::{LocalTarget, Steering, SteeringConfig, WheelCommand};
-use crate::supervisor::{Supervisor, SupervisorConfig};
-use crate::traffic::Traffic;
+use crate::safety::{Supervisor, SupervisorConfig};
 
 /// Section `[fuzzy]` of the controller configuration.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -135,7 +135,7 @@ pub struct VelocityController {
     crossing: Crossing,
     traffic: Traffic,
     route: Route,
-    last_plan: Option<crate::crossing::Plan>,
+    last_plan: Option<crate::planning::crossing::Plan>,
     path: PathFollower,
     /// The fastest speed the fuzzy controller asks for, m/s.
     v_top_m_s: f64,
@@ -182,14 +182,14 @@ impl VelocityController {
         self.path.set_path(waypoints);
     }
 
-    /// The lanes learnt so far (see [`crate::traffic`]).
+    /// The lanes learnt so far (see [`crate::planning::traffic`]).
     pub fn traffic(&self) -> &Traffic {
         &self.traffic
     }
 
     /// The crossing planner's choice in the last cycle (none when it did
     /// not run).
-    pub fn last_plan(&self) -> Option<crate::crossing::Plan> {
+    pub fn last_plan(&self) -> Option<crate::planning::crossing::Plan> {
         self.last_plan
     }
 

@@ -4,9 +4,9 @@
 
 mod support;
 
+use controller::perception::{Estimator, Selector};
 use controller::pipeline::{ControllerConfig, Pipeline};
 use controller::robot::RobotParams;
-use controller::tracking::{Estimator, Selector};
 use ipc_types::{TrackedObstacles, VelocityCommand, Zeroable};
 use nalgebra::Point2;
 

@@ -14,12 +14,12 @@
 
 mod support;
 
-use controller::crossing::{Crossing, CrossingConfig};
 use controller::drive::DriveModel;
 use controller::geometry::{Pose2, RobotState};
+use controller::planning::crossing::{Crossing, CrossingConfig};
+use controller::planning::traffic::Traffic;
 use controller::robot::RobotParams;
-use controller::supervisor::{Supervisor, SupervisorConfig};
-use controller::traffic::Traffic;
+use controller::safety::{Supervisor, SupervisorConfig};
 use ipc_types::{FreeSpace, TRACK_CLASSIFIED, TRACK_MOVING, TRACK_SEEN, Track, Zeroable};
 use lidar_driver_sim::raycast::{Shape, cast};
 use nalgebra::{Point2, Vector2};

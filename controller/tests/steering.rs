@@ -3,8 +3,8 @@
 use std::f32::consts::{PI, TAU};
 
 use controller::geometry::Pose2;
+use controller::planning::steering::{LocalTarget, Steering, SteeringConfig};
 use controller::robot::RobotParams;
-use controller::steering::{LocalTarget, Steering, SteeringConfig};
 use ipc_types::{FreeSpace, Zeroable};
 use nalgebra::Point2;
 

@@ -15,7 +15,7 @@ mod support;
 use controller::geometry::RobotState;
 use controller::pipeline::{ControllerConfig, Pipeline};
 use controller::robot::RobotParams;
-use controller::supervisor::SupervisorConfig;
+use controller::safety::SupervisorConfig;
 use ipc_types::{TrackedObstacles, VelocityCommand, Zeroable};
 use lidar_driver_sim::raycast::Shape;
 use nalgebra::{Point2, Vector2};

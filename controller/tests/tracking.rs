@@ -3,8 +3,8 @@
 mod support;
 
 use controller::geometry::{Pose2, RobotState};
+use controller::perception::{DistanceMetric, Estimator, Selector, Tracker, TrackingConfig};
 use controller::robot::RobotParams;
-use controller::tracking::{DistanceMetric, Estimator, Selector, Tracker, TrackingConfig};
 use ipc_types::{
     LaserScan, MotionState, PerceptionStatus, TRACK_MAJOR, Track, TrackedObstacles, Zeroable,
 };

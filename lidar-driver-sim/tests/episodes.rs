@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use controller::tracking::Selector;
+use controller::perception::Selector;
 use lidar_driver_sim::batch::{BatchOptions, run_batch};
 use lidar_driver_sim::generate::{WalkerKind, WorldKind};
 use lidar_driver_sim::{Episode, Policy, Scenario};

@@ -56,7 +56,7 @@ fn the_controller_table_configures_the_controller() {
     let scenario = Scenario::parse(&text, "test.toml").expect("parses");
     assert_eq!(
         scenario.controller.tracking.estimator,
-        controller::tracking::Estimator::Kf
+        controller::perception::Estimator::Kf
     );
     assert_eq!(scenario.controller.fuzzy.speed_scale, 0.08);
 }

@@ -2,7 +2,7 @@
 //! of `general_tracking_moving_1` scored with CLEAR MOT under the authors'
 //! protocol, and the stationary demo bag, which has no odometry.
 
-use controller::tracking::TrackingConfig;
+use controller::perception::TrackingConfig;
 use ipc_types::MotionState;
 use services::config::{OdometrySource, ServiceConfig};
 use services::offline::clear_mot::{ClearMot, Person, Protocol, Scores, people_per_scan};

@@ -5,7 +5,7 @@
 //! ray casting a world of walls and discs moving at constant velocity.
 
 use controller::geometry::{Pose2, RobotState};
-use controller::tracking::Tracker;
+use controller::perception::Tracker;
 use ipc_types::{LaserScan, TrackedObstacles, Zeroable};
 use lidar_driver_sim::raycast::{Shape, cast};
 use nalgebra::{Point2, Vector2};

@@ -11,8 +11,8 @@
 pub mod clear_mot;
 
 use controller::geometry::RobotState;
+use controller::perception::{Tracker, TrackingConfig};
 use controller::robot::RobotParams;
-use controller::tracking::{Tracker, TrackingConfig};
 use ipc_types::{LaserScan, Odometry, PerceptionStatus, Track, TrackedObstacles, Zeroable};
 use nalgebra::{Isometry2, Point2, Vector2};
 

@@ -4,7 +4,7 @@
 //! stale perception instead, so the controller holds the robot.
 
 use controller::geometry::RobotState;
-use controller::tracking::Tracker;
+use controller::perception::Tracker;
 use ipc_types::{LaserScan, Odometry, PerceptionStatus, TrackedObstacles, topic};
 
 use runtime::clock::s_to_ns;

@@ -42,7 +42,7 @@
 //! ```
 //! use controller::geometry::RobotState;
 //! use controller::robot::RobotParams;
-//! use controller::tracking::{Tracker, TrackingConfig};
+//! use controller::perception::{Tracker, TrackingConfig};
 //! use ipc_types::{LaserScan, PerceptionStatus, TrackedObstacles, Zeroable};
 //!
 //! let mut tracker = Tracker::new(TrackingConfig::default(), RobotParams::default());

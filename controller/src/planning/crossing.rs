@@ -45,11 +45,11 @@ use serde::{Deserialize, Serialize};
 use crate::config::{InvalidValue, check_positive, check_range};
 use crate::drive::{DriveModel, DriveState};
 use crate::geometry::{Pose2, RobotState, wrap_angle};
+use crate::planning::route::RouteParams;
+use crate::planning::traffic::{Lane, Traffic};
 use crate::robot::RobotParams;
-use crate::route::RouteParams;
+use crate::safety::{STANDING_M_S, Supervisor, swept_path_touches};
 use crate::scan_points::ScanPoints;
-use crate::supervisor::{STANDING_M_S, Supervisor, swept_path_touches};
-use crate::traffic::{Lane, Traffic};
 
 /// Longest roll-out, in steps.
 const MAX_STEPS: usize = 64;
@@ -94,7 +94,7 @@ pub struct CrossingConfig {
     /// Cost of heading away from the local target, in metres of progress per radian.
     pub turn_cost_m_per_rad: f64,
     /// Whether the robot detours round the ends of lanes it would otherwise
-    /// cross (see [`crate::route`]).
+    /// cross (see [`crate::planning::route`]).
     pub detours: bool,
     /// Price of crossing a lane when routes are compared, m of route.
     pub detour_crossing_cost_m: f64,
@@ -1048,7 +1048,7 @@ enum Wait {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::supervisor::SupervisorConfig;
+    use crate::safety::SupervisorConfig;
     use ipc_types::Zeroable;
 
     fn track(x: f64, y: f64, vx: f64, vy: f64) -> Track {

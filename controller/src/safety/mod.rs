@@ -44,9 +44,9 @@ use serde::{Deserialize, Serialize};
 use crate::config::{InvalidValue, check_positive, check_range};
 use crate::drive::DriveModel;
 use crate::geometry::{Pose2, RobotState};
+use crate::planning::traffic::{Lane, Traffic, TrafficParams};
 use crate::robot::RobotParams;
 use crate::scan_points::ScanPoints;
-use crate::traffic::{Lane, Traffic, TrafficParams};
 
 /// Where a supervisor assumes a moving obstacle could go.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
@@ -95,7 +95,7 @@ pub struct SupervisorConfig {
     pub min_track_age_scans: u32,
     /// Clearance kept even when stopped, m.
     pub standoff_m: f64,
-    /// Whether lanes are learnt (see [`crate::traffic`]): a track on a known
+    /// Whether lanes are learnt (see [`crate::planning::traffic`]): a track on a known
     /// lane moves along it, turning back at the ends seen, even when it is
     /// too young to have a velocity of its own.
     pub lanes: bool,

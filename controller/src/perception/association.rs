@@ -118,7 +118,7 @@ impl Association {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tracking::TrackingConfig;
+    use crate::perception::TrackingConfig;
 
     fn cluster(x: f64, y: f64) -> Cluster {
         Cluster {

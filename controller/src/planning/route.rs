@@ -4,7 +4,7 @@
 //! ALGORITHM.md section 3 chooses a local target from the free space of one
 //! scan; ALGORITHM.md 2b notes that waiting for crossing traffic freezes the
 //! robot once there is enough of it, and that detours are the way out. The
-//! lanes of [`crate::traffic`] say where the traffic is: each is a stretch
+//! lanes of [`crate::planning::traffic`] say where the traffic is: each is a stretch
 //! of line that walkers walk back and forth, so a route that passes beyond
 //! a lane's end never meets its walkers, while one that crosses it has to
 //! find a moment when the walker is elsewhere. So the route to the waypoint
@@ -27,9 +27,9 @@ use ipc_types::FreeSpace;
 use nalgebra::{Point2, Vector2};
 
 use crate::geometry::{Pose2, wrap_angle};
+use crate::planning::traffic::{Lane, Traffic};
+use crate::safety::swept_path_touches;
 use crate::scan_points::ScanPoints;
-use crate::supervisor::swept_path_touches;
-use crate::traffic::{Lane, Traffic};
 
 /// Parameters of the detour planner.
 #[derive(Debug, Clone, Copy, PartialEq)]
