@@ -92,6 +92,40 @@ impl ScanPoints {
     }
 }
 
+/// Whether a disc of `clear_m` swept along the polyline `path` comes nearer
+/// to any of `points` than `clear_m`, or, for a point already nearer than
+/// that at the start, nearer than it is now (so the robot may move away from
+/// what it already touches, or turn in place beside it).
+pub fn swept_path_touches(path: &[Point2<f64>], points: &[Point2<f64>], clear_m: f64) -> bool {
+    let Some(&start) = path.first() else {
+        return false;
+    };
+    let travel = path.iter().map(|p| (p - start).norm()).fold(0.0, f64::max);
+    points.iter().any(|&point| {
+        let now = (point - start).norm();
+        if now > travel + clear_m {
+            return false;
+        }
+        let limit = clear_m.min(now - 1e-3);
+        if limit <= 0.0 {
+            // At the robot's centre: no return a sensor on the robot gives.
+            return false;
+        }
+        let limit_sq = limit * limit;
+        path.windows(2).any(|w| {
+            let (a, b) = (w[0], w[1]);
+            let ab = b - a;
+            let length_sq = ab.norm_squared();
+            let along = if length_sq > 0.0 {
+                ((point - a).dot(&ab) / length_sq).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (point - (a + ab * along)).norm_squared() < limit_sq
+        })
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -28,8 +28,8 @@ use nalgebra::{Point2, Vector2};
 
 use crate::geometry::{Pose2, wrap_angle};
 use crate::planning::traffic::{Lane, Traffic};
-use crate::safety::swept_path_touches;
 use crate::scan_points::ScanPoints;
+use crate::scan_points::swept_path_touches;
 
 /// Parameters of the detour planner.
 #[derive(Debug, Clone, Copy, PartialEq)]
