@@ -10,7 +10,7 @@ use std::hint::black_box;
 
 use controller::geometry::RobotState;
 use controller::perception::Tracker;
-use controller::pipeline::{ControllerConfig, Pipeline};
+use controller::pipeline::{ControllerConfig, Pipeline, ScanController};
 use controller::robot::RobotParams;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use ipc_types::{LaserScan, TrackedObstacles, VelocityCommand, Zeroable};

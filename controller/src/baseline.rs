@@ -1,8 +1,9 @@
 //! Baseline controllers for comparison with the fuzzy scheme, driven by the
 //! same scans and steering towards the same waypoints with Eq. 1:
 //!
-//! - [`ConstantSpeed`]: drives the path at the "average" speed, no avoidance;
-//! - [`SpeedZones`]: a collision monitor of the kind ROS 2 Nav2 ships: stop
+//! - [`Baseline::constant_speed`]: drives the path at the "average" speed, no
+//!   avoidance;
+//! - [`Baseline::speed_zones`]: a collision monitor of the kind ROS 2 Nav2 ships: stop
 //!   when any scan point is inside the footprint plus 0.1 m, half speed
 //!   inside the footprint plus 0.6 m.
 
@@ -10,7 +11,7 @@ use ipc_types::{
     CommandStatus, LaserScan, PerceptionStatus, TargetKind, TrackedObstacles, VelocityCommand,
 };
 
-use crate::geometry::{Pose2, RobotState};
+use crate::geometry::RobotState;
 use crate::pipeline::ScanController;
 use crate::planning::path::PathFollower;
 use crate::planning::steering::{Steering, SteeringConfig};
@@ -20,46 +21,52 @@ use crate::robot::RobotParams;
 /// controller's "average" (5 units at the default `speed_scale` 0.1), m/s.
 pub const BASELINE_SPEED_M_S: f64 = 0.5;
 
-/// Drives straight at each waypoint at [`BASELINE_SPEED_M_S`].
+/// Zone radii of the speed-zones baseline, m beyond the footprint.
+const STOP_ZONE_M: f64 = 0.1;
+const SLOW_ZONE_M: f64 = 0.6;
+
+/// A baseline: drives straight at each waypoint at [`BASELINE_SPEED_M_S`],
+/// slowed by speed zones round the footprint if it has them.
 #[derive(Debug, Clone)]
-pub struct ConstantSpeed {
+pub struct Baseline {
     path: PathFollower,
     steering: Steering,
+    /// The footprint's radius the zones are measured from, m (`None`: no
+    /// zones, constant speed).
+    zones_radius_m: Option<f64>,
 }
 
-impl ConstantSpeed {
-    /// A baseline following `waypoints` (odometry frame, m).
-    pub fn new(robot: RobotParams, waypoints: &[nalgebra::Point2<f64>]) -> Self {
+impl Baseline {
+    /// Constant speed along `waypoints` (odometry frame, m), no avoidance.
+    pub fn constant_speed(robot: RobotParams, waypoints: &[nalgebra::Point2<f64>]) -> Self {
+        Self::new(robot, waypoints, None)
+    }
+
+    /// Constant speed with a stop zone and a slow-down zone round the
+    /// footprint, along `waypoints` (odometry frame, m).
+    pub fn speed_zones(robot: RobotParams, waypoints: &[nalgebra::Point2<f64>]) -> Self {
+        Self::new(robot, waypoints, Some(robot.radius_m))
+    }
+
+    fn new(
+        robot: RobotParams,
+        waypoints: &[nalgebra::Point2<f64>],
+        zones_radius_m: Option<f64>,
+    ) -> Self {
         let steering = SteeringConfig::default();
         Self {
             path: PathFollower::new(waypoints, steering.waypoint_tolerance_m),
             steering: Steering::new(steering, robot),
-        }
-    }
-}
-
-/// Zone radii of [`SpeedZones`], m beyond the footprint.
-const STOP_ZONE_M: f64 = 0.1;
-const SLOW_ZONE_M: f64 = 0.6;
-
-/// [`ConstantSpeed`] with a stop zone and a slow-down zone around the footprint.
-#[derive(Debug, Clone)]
-pub struct SpeedZones {
-    inner: ConstantSpeed,
-    radius_m: f64,
-}
-
-impl SpeedZones {
-    /// A baseline following `waypoints` (odometry frame, m).
-    pub fn new(robot: RobotParams, waypoints: &[nalgebra::Point2<f64>]) -> Self {
-        Self {
-            inner: ConstantSpeed::new(robot, waypoints),
-            radius_m: robot.radius_m,
+            zones_radius_m,
         }
     }
 
-    /// The speed factor the nearest valid scan point allows: 0, 0.5 or 1.
+    /// The speed factor the nearest valid scan point allows: 0, 0.5 or 1
+    /// (always 1 without zones).
     fn zone_factor(&self, scan: &LaserScan) -> f64 {
+        let Some(radius_m) = self.zones_radius_m else {
+            return 1.0;
+        };
         let increment = f64::from(scan.angle_increment_rad);
         let (sx, sy) = (f64::from(scan.sensor_x_m), f64::from(scan.sensor_y_m));
         let angle0 = f64::from(scan.sensor_yaw_rad) + f64::from(scan.angle_min_rad);
@@ -78,9 +85,9 @@ impl SpeedZones {
                 (px * px + py * py).sqrt()
             })
             .fold(f64::INFINITY, f64::min);
-        if nearest <= self.radius_m + STOP_ZONE_M {
+        if nearest <= radius_m + STOP_ZONE_M {
             0.0
-        } else if nearest <= self.radius_m + SLOW_ZONE_M {
+        } else if nearest <= radius_m + SLOW_ZONE_M {
             0.5
         } else {
             1.0
@@ -101,39 +108,7 @@ fn no_perception(scan: &LaserScan, robot: &RobotState, obstacles: &mut TrackedOb
     obstacles.robot_yaw_rad = robot.pose.yaw_rad;
 }
 
-fn drive(
-    baseline: &mut ConstantSpeed,
-    scan: &LaserScan,
-    pose: &Pose2,
-    speed_m_s: f64,
-    command: &mut VelocityCommand,
-) {
-    command.header.origin_scan_seq = scan.header.origin_scan_seq;
-    command.header.origin_scan_time_ns = scan.header.origin_scan_time_ns;
-    command.v_cap_m_s = f64::INFINITY;
-    command.fuzzy_output = 0.0;
-    command.v_fuzzy_m_s = speed_m_s;
-    let Some(waypoint) = baseline.path.advance(pose.position()) else {
-        command.status = CommandStatus::GoalReached as u32;
-        command.target_kind = TargetKind::None as u32;
-        command.v_wmr_m_s = 0.0;
-        command.left_m_s = 0.0;
-        command.right_m_s = 0.0;
-        return;
-    };
-    let wheels = baseline.steering.wheels(pose, waypoint, speed_m_s);
-    command.status = CommandStatus::Drive as u32;
-    command.target_kind = TargetKind::Waypoint as u32;
-    command.waypoint_index = baseline.path.next_index() as u32;
-    command.target_x_m = waypoint.x;
-    command.target_y_m = waypoint.y;
-    command.v_wmr_m_s = speed_m_s;
-    command.phi_err_rad = wheels.phi_err_rad;
-    command.left_m_s = wheels.left_m_s;
-    command.right_m_s = wheels.right_m_s;
-}
-
-impl ScanController for ConstantSpeed {
+impl ScanController for Baseline {
     fn step(
         &mut self,
         scan: &LaserScan,
@@ -142,20 +117,30 @@ impl ScanController for ConstantSpeed {
         command: &mut VelocityCommand,
     ) {
         no_perception(scan, robot, obstacles);
-        drive(self, scan, &robot.pose, BASELINE_SPEED_M_S, command);
-    }
-}
-
-impl ScanController for SpeedZones {
-    fn step(
-        &mut self,
-        scan: &LaserScan,
-        robot: &RobotState,
-        obstacles: &mut TrackedObstacles,
-        command: &mut VelocityCommand,
-    ) {
-        no_perception(scan, robot, obstacles);
-        let speed = BASELINE_SPEED_M_S * self.zone_factor(scan);
-        drive(&mut self.inner, scan, &robot.pose, speed, command);
+        let speed_m_s = BASELINE_SPEED_M_S * self.zone_factor(scan);
+        let pose = &robot.pose;
+        command.header.origin_scan_seq = scan.header.origin_scan_seq;
+        command.header.origin_scan_time_ns = scan.header.origin_scan_time_ns;
+        command.v_cap_m_s = f64::INFINITY;
+        command.fuzzy_output = 0.0;
+        command.v_fuzzy_m_s = speed_m_s;
+        let Some(waypoint) = self.path.advance(pose.position()) else {
+            command.status = CommandStatus::GoalReached as u32;
+            command.target_kind = TargetKind::None as u32;
+            command.v_wmr_m_s = 0.0;
+            command.left_m_s = 0.0;
+            command.right_m_s = 0.0;
+            return;
+        };
+        let wheels = self.steering.wheels(pose, waypoint, speed_m_s);
+        command.status = CommandStatus::Drive as u32;
+        command.target_kind = TargetKind::Waypoint as u32;
+        command.waypoint_index = self.path.next_index() as u32;
+        command.target_x_m = waypoint.x;
+        command.target_y_m = waypoint.y;
+        command.v_wmr_m_s = speed_m_s;
+        command.phi_err_rad = wheels.phi_err_rad;
+        command.left_m_s = wheels.left_m_s;
+        command.right_m_s = wheels.right_m_s;
     }
 }

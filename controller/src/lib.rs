@@ -23,7 +23,7 @@
 //!
 //! ```
 //! use controller::fuzzy::FuzzyEngine;
-//! use controller::pipeline::{ControllerConfig, Pipeline};
+//! use controller::pipeline::{ControllerConfig, Pipeline, ScanController};
 //! use controller::robot::RobotParams;
 //! use controller::geometry::RobotState;
 //! use ipc_types::{LaserScan, TrackedObstacles, VelocityCommand, Zeroable};

@@ -73,7 +73,9 @@ impl ControllerConfig {
 /// the fuzzy [`Pipeline`] and the baselines of [`crate::baseline`], so the
 /// simulation can run any of them.
 pub trait ScanController {
-    /// One scan; fills `obstacles` (what was perceived) and `command`.
+    /// One scan; fills `obstacles` (what was perceived) and `command` (all
+    /// fields but `header.seq` and `header.publish_time_ns`). `robot` is the
+    /// robot state at the scan's time.
     fn step(
         &mut self,
         scan: &LaserScan,
@@ -91,7 +93,8 @@ impl ScanController for Pipeline {
         obstacles: &mut TrackedObstacles,
         command: &mut VelocityCommand,
     ) {
-        Pipeline::step(self, scan, robot, obstacles, command);
+        self.tracker.step(scan, robot, obstacles);
+        self.controller.step(obstacles, robot, command);
     }
 }
 
@@ -113,20 +116,6 @@ impl Pipeline {
             tracker: Tracker::new(tracking, velocity.robot),
             controller: VelocityController::new(velocity, waypoints),
         }
-    }
-
-    /// One scan through both stages. `robot` is the robot state at the
-    /// scan's time; `obstacles` and `command` receive the stages' messages
-    /// (all fields but `header.seq` and `header.publish_time_ns`).
-    pub fn step(
-        &mut self,
-        scan: &LaserScan,
-        robot: &RobotState,
-        obstacles: &mut TrackedObstacles,
-        command: &mut VelocityCommand,
-    ) {
-        self.tracker.step(scan, robot, obstacles);
-        self.controller.step(obstacles, robot, command);
     }
 
     /// The tracking stage.

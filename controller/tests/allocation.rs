@@ -5,7 +5,7 @@
 mod support;
 
 use controller::perception::{Estimator, Selector};
-use controller::pipeline::{ControllerConfig, Pipeline};
+use controller::pipeline::{ControllerConfig, Pipeline, ScanController};
 use controller::robot::RobotParams;
 use ipc_types::{TrackedObstacles, VelocityCommand, Zeroable};
 use nalgebra::Point2;

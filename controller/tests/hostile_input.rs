@@ -17,7 +17,7 @@ mod support;
 use std::f64::consts::{FRAC_PI_2, TAU};
 
 use controller::geometry::{Pose2, RobotState};
-use controller::pipeline::{ControllerConfig, Pipeline};
+use controller::pipeline::{ControllerConfig, Pipeline, ScanController};
 use controller::robot::RobotParams;
 use ipc_types::{
     CommandStatus, LaserScan, MAX_BEAMS, PerceptionStatus, TrackedObstacles, VelocityCommand,

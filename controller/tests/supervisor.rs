@@ -13,7 +13,7 @@
 mod support;
 
 use controller::geometry::RobotState;
-use controller::pipeline::{ControllerConfig, Pipeline};
+use controller::pipeline::{ControllerConfig, Pipeline, ScanController};
 use controller::robot::RobotParams;
 use controller::safety::SupervisorConfig;
 use ipc_types::{TrackedObstacles, VelocityCommand, Zeroable};

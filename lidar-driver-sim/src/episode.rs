@@ -10,7 +10,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use controller::baseline::{ConstantSpeed, SpeedZones};
+use controller::baseline::Baseline;
 use controller::config::ConfigError;
 use controller::odometry::OdometryIntegrator;
 use controller::pipeline::{Pipeline, ScanController};
@@ -206,8 +206,8 @@ impl Episode {
                 }
                 Box::new(Pipeline::new(config.tracking.clone(), velocity, &waypoints))
             }
-            Policy::Constant => Box::new(ConstantSpeed::new(robot, &waypoints)),
-            Policy::Zones => Box::new(SpeedZones::new(robot, &waypoints)),
+            Policy::Constant => Box::new(Baseline::constant_speed(robot, &waypoints)),
+            Policy::Zones => Box::new(Baseline::speed_zones(robot, &waypoints)),
         };
         Ok(Self {
             odometry: OdometryIntegrator::new(scenario.robot.start_pose(), robot.wheel_base_m),
