@@ -11,51 +11,14 @@ use controller::fuzzy::{Aggregation, AndOperator, FuzzyEngine, Kernel};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 /// The paper's controller written out by hand: the partitions and the rule
-/// table as constants, min AND, max aggregation, weighted average.
-#[inline(never)]
-fn hand_written(distance_mm: f64, closing_mm_s: f64) -> f64 {
-    if distance_mm.is_nan() || closing_mm_s.is_nan() {
-        return 0.0;
-    }
-    let d = distance_mm.clamp(0.0, 1000.0);
-    let c = closing_mm_s.clamp(-500.0, 500.0);
-    let low = if d < 500.0 { (500.0 - d) / 500.0 } else { 0.0 };
-    let medium = if d < 500.0 {
-        d / 500.0
-    } else {
-        (1000.0 - d) / 500.0
-    };
-    let high = if d > 500.0 { (d - 500.0) / 500.0 } else { 0.0 };
-    let away = if c < 0.0 { -c / 500.0 } else { 0.0 };
-    let stationary = if c < 0.0 {
-        (c + 500.0) / 500.0
-    } else {
-        (500.0 - c) / 500.0
-    };
-    let closing = if c > 0.0 { c / 500.0 } else { 0.0 };
-
-    let stop = low.min(closing).max(low.min(stationary));
-    let very_slow = low.min(away).max(medium.min(closing));
-    let slow = medium.min(stationary);
-    let average = medium.min(away).max(high.min(closing));
-    let fast = high.min(stationary).max(high.min(away));
-
-    let numerator = 0.0 + stop * 0.0 + very_slow * 2.0 + slow * 4.0 + average * 5.0 + fast * 7.0;
-    let denominator = 0.0 + stop + very_slow + slow + average + fast;
-    if denominator > 0.0 {
-        numerator / denominator
-    } else {
-        0.0
-    }
-}
-
-/// [`hand_written`] with min and max as a plain compare and select, as
-/// both engines now take them (memberships are never NaN): the baseline
-/// without the NaN handling of `f64::min` and `f64::max`.
-#[inline(never)]
-fn hand_written_select(distance_mm: f64, closing_mm_s: f64) -> f64 {
-    let min = |a: f64, b: f64| if a < b { a } else { b };
-    let max = |a: f64, b: f64| if a > b { a } else { b };
+/// table as constants, `min` as AND, `max` as aggregation, weighted average.
+#[inline(always)]
+fn paper_by_hand(
+    distance_mm: f64,
+    closing_mm_s: f64,
+    min: impl Fn(f64, f64) -> f64,
+    max: impl Fn(f64, f64) -> f64,
+) -> f64 {
     if distance_mm.is_nan() || closing_mm_s.is_nan() {
         return 0.0;
     }
@@ -89,6 +52,22 @@ fn hand_written_select(distance_mm: f64, closing_mm_s: f64) -> f64 {
     } else {
         0.0
     }
+}
+
+/// [`paper_by_hand`] with `f64::min` and `f64::max` (which handle NaN).
+#[inline(never)]
+fn hand_written(distance_mm: f64, closing_mm_s: f64) -> f64 {
+    paper_by_hand(distance_mm, closing_mm_s, f64::min, f64::max)
+}
+
+/// [`paper_by_hand`] with min and max as a plain compare and select, as
+/// both engines now take them (memberships are never NaN): the baseline
+/// without the NaN handling of `f64::min` and `f64::max`.
+#[inline(never)]
+fn hand_written_select(distance_mm: f64, closing_mm_s: f64) -> f64 {
+    let min = |a: f64, b: f64| if a < b { a } else { b };
+    let max = |a: f64, b: f64| if a > b { a } else { b };
+    paper_by_hand(distance_mm, closing_mm_s, min, max)
 }
 
 /// Inputs spread over the universes so every branch is taken.
