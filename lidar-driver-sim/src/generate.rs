@@ -59,6 +59,7 @@ use crate::pedestrians::{self, Person, TrackFileError};
 use crate::raycast::{Shape, point_segment_distance};
 use crate::scenario::{
     BoxSpec, CircleSpec, ObstacleSpec, RecordedPerson, RecordedSpec, Scenario, StopSpec, WallSpec,
+    static_shapes,
 };
 
 /// Largest fraction of a wheel's speed lost to slip per step in batches
@@ -313,25 +314,7 @@ impl Floor {
 impl Layout {
     /// The static shapes of the layout.
     pub fn shapes(&self) -> Vec<Shape> {
-        let point = |[x, y]: [f64; 2]| Point2::new(x, y);
-        self.walls
-            .iter()
-            .map(|w| Shape::Segment {
-                from: point(w.from),
-                to: point(w.to),
-            })
-            .chain(self.circles.iter().map(|c| Shape::Circle {
-                center: point(c.center),
-                radius: c.radius_m,
-            }))
-            .chain(self.boxes.iter().map(|b| {
-                Shape::rectangle(
-                    point(b.center),
-                    Vector2::new(b.size[0], b.size[1]),
-                    b.yaw_rad,
-                )
-            }))
-            .collect()
+        static_shapes(&self.walls, &self.circles, &self.boxes)
     }
 
     /// Whether a disc of `radius_m` at `p` is on the floor and clear of every

@@ -31,11 +31,12 @@ use controller::geometry::Pose2;
 use controller::pipeline::ControllerConfig;
 use controller::robot::RobotParams;
 use ipc_types::MAX_BEAMS;
-use nalgebra::Point2;
+use nalgebra::{Point2, Vector2};
 use serde::{Deserialize, Serialize};
 
 use crate::obstacle::{PathMode, TrackSample, WalkerModel};
 use crate::pedestrians;
+use crate::raycast::Shape;
 
 /// Largest coordinate a scenario may use, m.
 const MAX_COORDINATE_M: f64 = 1.0e4;
@@ -167,6 +168,27 @@ pub struct BoxSpec {
     /// Rotation of the box, rad (default 0).
     #[serde(default)]
     pub yaw_rad: f64,
+}
+
+/// The static shapes of walls, pillars and boxes, in that order, for the
+/// ray caster and the contact checks.
+pub fn static_shapes(walls: &[WallSpec], circles: &[CircleSpec], boxes: &[BoxSpec]) -> Vec<Shape> {
+    let point = |[x, y]: [f64; 2]| Point2::new(x, y);
+    walls
+        .iter()
+        .map(|wall| Shape::Segment {
+            from: point(wall.from),
+            to: point(wall.to),
+        })
+        .chain(circles.iter().map(|circle| Shape::Circle {
+            center: point(circle.center),
+            radius: circle.radius_m,
+        }))
+        .chain(boxes.iter().map(|boxed| {
+            let [w, h] = boxed.size;
+            Shape::rectangle(point(boxed.center), Vector2::new(w, h), boxed.yaw_rad)
+        }))
+        .collect()
 }
 
 /// One `[[recorded]]` entry: a scene of real people replayed from a file.

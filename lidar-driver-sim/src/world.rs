@@ -13,7 +13,7 @@ use crate::lidar::Lidar;
 use crate::obstacle::MovingObstacle;
 use crate::raycast::Shape;
 use crate::robot::DiffDrive;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, static_shapes};
 use crate::social::{self, Body, SOCIAL_STEP_S};
 
 // Random streams drawn from the scenario's seed, one per source of noise, so
@@ -68,23 +68,7 @@ impl World {
             rng.set_stream(stream);
             rng
         };
-        let point = |[x, y]: [f64; 2]| Point2::new(x, y);
-        let mut shapes: Vec<Shape> = scenario
-            .walls
-            .iter()
-            .map(|wall| Shape::Segment {
-                from: point(wall.from),
-                to: point(wall.to),
-            })
-            .chain(scenario.circles.iter().map(|circle| Shape::Circle {
-                center: point(circle.center),
-                radius: circle.radius_m,
-            }))
-            .chain(scenario.boxes.iter().map(|boxed| {
-                let [w, h] = boxed.size;
-                Shape::rectangle(point(boxed.center), Vector2::new(w, h), boxed.yaw_rad)
-            }))
-            .collect();
+        let mut shapes = static_shapes(&scenario.walls, &scenario.circles, &scenario.boxes);
         let static_count = shapes.len();
         let mut obstacles: Vec<MovingObstacle> = scenario
             .obstacles
