@@ -158,6 +158,26 @@ impl Steering {
         })
     }
 
+    /// The cost of heading for the gap point `gap_depth_m` out along beam
+    /// `beam` (taken modulo the beam count), and that point, in the robot's
+    /// base frame: its bearing's angle from the waypoint's, rad, plus
+    /// `w_dist_rad_per_m` times its distance from the waypoint.
+    fn price_gap_point(
+        &self,
+        beams: &Beams,
+        beam: usize,
+        waypoint_base: Point2<f64>,
+    ) -> (f64, Point2<f64>) {
+        let sensor = beams.sensor_origin;
+        let to_waypoint = waypoint_base - sensor;
+        let waypoint_bearing = to_waypoint.y.atan2(to_waypoint.x);
+        let (bearing, direction) = beams.direction(beam % beams.count);
+        let point = sensor + direction * self.config.gap_depth_m;
+        let cost = wrap_angle(bearing - waypoint_bearing).abs()
+            + self.config.w_dist_rad_per_m * (point - waypoint_base).norm();
+        (cost, point)
+    }
+
     /// The cheapest point over all gaps wide enough for the robot, in the
     /// robot's base frame.
     fn best_gap_point(&self, beams: &Beams, waypoint_base: Point2<f64>) -> Option<Point2<f64>> {
@@ -212,13 +232,9 @@ impl Steering {
                 if i > 0 && offsets[i - 1] == offset {
                     continue;
                 }
-                let beam = (gap.start + offset) % beams.count;
-                let (bearing, direction) = beams.direction(beam);
-                let point = sensor + direction * depth;
-                let cost = wrap_angle(bearing - waypoint_bearing).abs()
-                    + self.config.w_dist_rad_per_m * (point - waypoint_base).norm();
-                if best.is_none_or(|(c, _)| cost < c) {
-                    best = Some((cost, point));
+                let priced = self.price_gap_point(beams, gap.start + offset, waypoint_base);
+                if best.is_none_or(|(c, _)| priced.0 < c) {
+                    best = Some(priced);
                 }
             }
         }
@@ -415,9 +431,6 @@ mod tests {
         let half_width = steering.half_width_m();
         let inset_beams =
             ((half_width / depth).min(1.0).asin() / beams.increment_abs).ceil() as usize;
-        let sensor = beams.sensor_origin;
-        let to_waypoint = waypoint_base - sensor;
-        let waypoint_bearing = to_waypoint.y.atan2(to_waypoint.x);
         let mut best: Option<(f64, Point2<f64>)> = None;
         for gap in beams.gaps(depth) {
             let width_rad = gap.len as f64 * beams.increment_abs;
@@ -430,12 +443,9 @@ mod tests {
                 gap.len / 2..gap.len / 2 + 1
             };
             for offset in candidates {
-                let (bearing, direction) = beams.direction((gap.start + offset) % beams.count);
-                let point = sensor + direction * depth;
-                let cost = wrap_angle(bearing - waypoint_bearing).abs()
-                    + steering.config.w_dist_rad_per_m * (point - waypoint_base).norm();
-                if best.is_none_or(|(c, _)| cost < c) {
-                    best = Some((cost, point));
+                let priced = steering.price_gap_point(beams, gap.start + offset, waypoint_base);
+                if best.is_none_or(|(c, _)| priced.0 < c) {
+                    best = Some(priced);
                 }
             }
         }
