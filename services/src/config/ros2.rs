@@ -126,3 +126,21 @@ fn check_frame(prefix: &str, key: &str, frame: &str) -> Result<(), InvalidValue>
         ))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::config::layers::build_from as build;
+
+    #[test]
+    fn a_bad_ros2_topic_or_frame_names_the_key() {
+        let err = build(None, &[], &["lidar.ros2.topic=\"/scan//x\""]).unwrap_err();
+        assert!(err.to_string().contains("lidar.ros2.topic"), "{err}");
+        let err = build(None, &[], &["actuator.ros2.frame_id=\"\""]).unwrap_err();
+        assert!(err.to_string().contains("actuator.ros2.frame_id"), "{err}");
+        let err = build(None, &[], &["lidar.ros2.clock_jump_ms=1.0"]).unwrap_err();
+        assert!(
+            err.to_string().contains("lidar.ros2.clock_jump_ms"),
+            "{err}"
+        );
+    }
+}
