@@ -4,40 +4,24 @@
 //! and `dodger run` with `lidar.driver = "rplidar"` (`"hokuyo"`) drives the
 //! simulated robot through them.
 
-mod support;
-
 use std::time::Duration;
 
-use support::TestSet;
+use crate::support::{RunSlot, TestSet, path_setting};
+
+/// The scenario every run here drives.
+const PAPER: &str = "scenarios/paper-crossing.toml";
 
 #[test]
 fn the_paper_scenario_through_the_emulated_rplidar_reaches_the_goal_without_contact() {
+    let _slot = RunSlot::take();
     let mut set = TestSet::new("rplidar");
     let link = set.dir.path().join("ttyRPLIDAR");
-    let link_arg = link.to_str().expect("utf-8 path").to_string();
-    set.start_rplidar_emulator("scenarios/paper-crossing.toml", &link);
-    let summary_path = set.dir.path().join("summary.json");
-    let port = format!("lidar.port={link_arg:?}");
-    let output = set.run(
-        &[
-            "run",
-            "--set",
-            "lidar.driver=\"rplidar\"",
-            "--set",
-            &port,
-            "--summary-json",
-            summary_path.to_str().expect("utf-8 path"),
-        ],
+    set.start_rplidar_emulator(PAPER, &link);
+    let port = path_setting("lidar.port", &link);
+    let summary = set.run_summary(
+        &["--set", "lidar.driver=\"rplidar\"", "--set", &port],
         Duration::from_secs(120),
     );
-    assert!(
-        output.status.success(),
-        "dodger run failed: {}\n{}",
-        output.status,
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let text = std::fs::read_to_string(&summary_path).expect("summary written");
-    let summary: serde_json::Value = serde_json::from_str(&text).expect("summary is JSON");
     let run = &summary["run"];
     assert_eq!(run["driver"], "rplidar", "{summary:#}");
     assert_eq!(run["ended_by"], "goal", "{summary:#}");
@@ -62,30 +46,19 @@ fn the_paper_scenario_through_the_emulated_rplidar_reaches_the_goal_without_cont
 
 #[test]
 fn the_paper_scenario_through_the_emulated_hokuyo_over_tcp_reaches_the_goal_without_contact() {
+    let _slot = RunSlot::take();
     let mut set = TestSet::new("hokuyo");
-    let address = set.start_hokuyo_emulator("scenarios/paper-crossing.toml");
-    let summary_path = set.dir.path().join("summary.json");
+    let address = set.start_hokuyo_emulator(PAPER);
     let address_setting = format!("lidar.address={address:?}");
-    let output = set.run(
+    let summary = set.run_summary(
         &[
-            "run",
             "--set",
             "lidar.driver=\"hokuyo\"",
             "--set",
             &address_setting,
-            "--summary-json",
-            summary_path.to_str().expect("utf-8 path"),
         ],
         Duration::from_secs(120),
     );
-    assert!(
-        output.status.success(),
-        "dodger run failed: {}\n{}",
-        output.status,
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let text = std::fs::read_to_string(&summary_path).expect("summary written");
-    let summary: serde_json::Value = serde_json::from_str(&text).expect("summary is JSON");
     let run = &summary["run"];
     assert_eq!(run["driver"], "hokuyo", "{summary:#}");
     assert_eq!(run["ended_by"], "goal", "{summary:#}");

@@ -9,29 +9,23 @@
 //! the path and the controller from `[robot]`, `path` and `[controller]`,
 //! whose defaults are the paper scenario's.
 
-mod support;
-
 use std::time::Duration;
 
-use support::TestSet;
-use support::emulators::{WheelEmulator, logged_count};
+use crate::support::emulators::{WheelEmulator, logged_count};
+use crate::support::{RunSlot, TestSet, path_setting};
 
 #[test]
 fn the_paper_scenario_through_the_emulated_rplidar_and_roboclaw_reaches_the_goal_without_contact() {
+    let _slot = RunSlot::take();
     let mut set = TestSet::new("robotemu");
     let lidar = set.dir.path().join("ttyRPLIDAR");
     let wheels_link = set.dir.path().join("roboclaw");
     let wheels = WheelEmulator::start(&set, "roboclaw", &wheels_link);
     set.start_rplidar_emulator("scenarios/paper-crossing.toml", &lidar);
-    let summary_path = set.dir.path().join("summary.json");
-    let lidar_port = format!("lidar.port={:?}", lidar.to_str().expect("utf-8 path"));
-    let wheel_port = format!(
-        "actuator.port={:?}",
-        wheels_link.to_str().expect("utf-8 path")
-    );
-    let output = set.run(
+    let lidar_port = path_setting("lidar.port", &lidar);
+    let wheel_port = path_setting("actuator.port", &wheels_link);
+    let summary = set.run_summary(
         &[
-            "run",
             "--set",
             "lidar.driver=\"rplidar\"",
             "--set",
@@ -40,24 +34,14 @@ fn the_paper_scenario_through_the_emulated_rplidar_and_roboclaw_reaches_the_goal
             "actuator.backend=\"roboclaw\"",
             "--set",
             &wheel_port,
-            "--summary-json",
-            summary_path.to_str().expect("utf-8 path"),
         ],
         Duration::from_secs(120),
     );
-    assert!(
-        output.status.success(),
-        "dodger run failed: {}\n{}",
-        output.status,
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let text = std::fs::read_to_string(&summary_path).expect("summary written");
-    let summary: serde_json::Value = serde_json::from_str(&text).expect("summary is JSON");
     let run = &summary["run"];
     assert_eq!(run["driver"], "rplidar", "{summary:#}");
     assert_eq!(run["ended_by"], "goal", "{summary:#}");
     assert_eq!(run["sim"]["goal_reached"], true, "{summary:#}");
-    // As for each device alone (`lidar_emulated.rs`, `wheels.rs`): no
+    // As for each device alone (`lidar.rs`, `wheels.rs`): no
     // contact of the robot's making.
     assert_eq!(run["sim"]["robot_fault_collisions"], 0, "{summary:#}");
     assert!(

@@ -4,14 +4,12 @@
 //! test has its own prefix and folder, and leaves no process and nothing in
 //! `/dev/shm`.
 
-mod support;
-
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use support::emulators::{WheelEmulator, logged_count};
-use support::{TestSet, dodger, output_within};
+use crate::support::emulators::{WheelEmulator, logged_count};
+use crate::support::{RunSlot, TestSet, dodger, output_within, path_setting};
 
 fn probe(port: &Path, extra: &[&str]) -> std::process::Output {
     probe_as("roboclaw", port, extra)
@@ -26,36 +24,44 @@ fn probe_as(backend: &str, port: &Path, extra: &[&str]) -> std::process::Output 
     output_within(command, Duration::from_secs(20))
 }
 
-#[test]
-fn paper_crossing_through_the_emulated_roboclaw_reaches_the_goal_without_a_robot_fault_collision() {
-    let mut set = TestSet::new("roboclawrun");
-    let link = set.dir.path().join("roboclaw");
-    let emulator = WheelEmulator::start(&set, "roboclaw", &link);
-    let summary_path = set.dir.path().join("summary.json");
-    let port = format!("actuator.port={:?}", link.to_str().expect("utf-8 path"));
-    let output = set.run(
+/// Drives `dodger run` on the paper crossing through an emulated board of
+/// `backend` (as the emulator's protocol) on a pty, and returns the run
+/// summary and the emulator's log.
+fn paper_run_through(set: &mut TestSet, backend: &str) -> (serde_json::Value, String) {
+    let link = set.dir.path().join(backend);
+    let emulator = WheelEmulator::start(set, backend, &link);
+    let backend_setting = format!("actuator.backend={backend:?}");
+    let port = path_setting("actuator.port", &link);
+    let summary = set.run_summary(
         &[
-            "run",
             "--scenario",
             "scenarios/paper-crossing.toml",
             "--set",
-            "actuator.backend=\"roboclaw\"",
+            &backend_setting,
             "--set",
             &port,
-            "--summary-json",
-            summary_path.to_str().expect("utf-8 path"),
         ],
         Duration::from_secs(120),
     );
-    assert!(
-        output.status.success(),
-        "dodger run failed: {}\n{}",
-        output.status,
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&summary_path).expect("summary written"))
-            .expect("summary is JSON");
+    (summary, emulator.stop())
+}
+
+/// Probes as `backend` a pty nobody answers on (a wrong device, or a board
+/// in another mode): exit 1; returns what it said.
+fn probe_of_silence(backend: &str) -> String {
+    let dir = tempfile::tempdir().expect("a folder");
+    let link = dir.path().join("silent");
+    let _silent = wheel_backends::emulator::Pty::create(&link).expect("a pty");
+    let output = probe_as(backend, &link, &[]);
+    assert_eq!(output.status.code(), Some(1));
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+#[test]
+fn paper_crossing_through_the_emulated_roboclaw_reaches_the_goal_without_a_robot_fault_collision() {
+    let _slot = RunSlot::take();
+    let mut set = TestSet::new("roboclawrun");
+    let (summary, log) = paper_run_through(&mut set, "roboclaw");
     let sim = &summary["run"]["sim"];
     assert_eq!(sim["goal_reached"], true, "{summary:#}");
     // As for the sim backend (tests/service_set.rs): no collision of the
@@ -66,7 +72,6 @@ fn paper_crossing_through_the_emulated_roboclaw_reaches_the_goal_without_a_robot
     assert_eq!(summary["run"]["ended_by"], "goal", "{summary:#}");
     // The wheels were driven through the pty: thousands of packets, none
     // refused.
-    let log = emulator.stop();
     let packets = logged_count(&log, "packets");
     assert!(packets > 1000, "{packets} packets\n{log}");
     assert!(log.contains("crc_errors=0"), "{log}");
@@ -102,13 +107,7 @@ fn the_probe_reads_the_emulated_board_and_moves_nothing() {
 
 #[test]
 fn a_probe_of_a_device_that_does_not_answer_is_exit_1_naming_it() {
-    let dir = tempfile::tempdir().expect("a folder");
-    let link = dir.path().join("silent");
-    // A pty nobody answers on: a wrong device, or a board in another mode.
-    let _silent = wheel_backends::emulator::Pty::create(&link).expect("a pty");
-    let output = probe(&link, &[]);
-    assert_eq!(output.status.code(), Some(1));
-    let stderr = String::from_utf8_lossy(&output.stderr);
+    let stderr = probe_of_silence("roboclaw");
     assert!(stderr.contains("no RoboClaw answered"), "{stderr}");
     assert!(
         stderr.contains("reply timeout") || stderr.contains("no reply"),
@@ -165,12 +164,7 @@ fn the_odrive_probe_reads_version_and_encoders_and_moves_nothing() {
 
 #[test]
 fn an_odrive_probe_of_a_device_that_does_not_answer_is_exit_1_naming_it() {
-    let dir = tempfile::tempdir().expect("a folder");
-    let link = dir.path().join("silent");
-    let _silent = wheel_backends::emulator::Pty::create(&link).expect("a pty");
-    let output = probe_as("odrive", &link, &[]);
-    assert_eq!(output.status.code(), Some(1));
-    let stderr = String::from_utf8_lossy(&output.stderr);
+    let stderr = probe_of_silence("odrive");
     assert!(stderr.contains("no ODrive answered"), "{stderr}");
     assert!(stderr.contains("no reply"), "{stderr}");
 }
@@ -191,39 +185,13 @@ fn an_odrive_probe_of_another_board_is_exit_1_naming_it() {
 
 #[test]
 fn paper_crossing_through_the_emulated_odrive_reaches_the_goal_without_a_robot_fault_collision() {
+    let _slot = RunSlot::take();
     let mut set = TestSet::new("odriverun");
-    let link = set.dir.path().join("odrive");
-    let emulator = WheelEmulator::start(&set, "odrive", &link);
-    let summary_path = set.dir.path().join("summary.json");
-    let port = format!("actuator.port={:?}", link.to_str().expect("utf-8 path"));
-    let output = set.run(
-        &[
-            "run",
-            "--scenario",
-            "scenarios/paper-crossing.toml",
-            "--set",
-            "actuator.backend=\"odrive\"",
-            "--set",
-            &port,
-            "--summary-json",
-            summary_path.to_str().expect("utf-8 path"),
-        ],
-        Duration::from_secs(120),
-    );
-    assert!(
-        output.status.success(),
-        "dodger run failed: {}\n{}",
-        output.status,
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&summary_path).expect("summary written"))
-            .expect("summary is JSON");
+    let (summary, log) = paper_run_through(&mut set, "odrive");
     let sim = &summary["run"]["sim"];
     assert_eq!(summary["run"]["ended_by"], "goal", "{summary:#}");
     assert_eq!(sim["goal_reached"], true, "{summary:#}");
     assert_eq!(sim["robot_fault_collisions"], 0, "{summary:#}");
-    let log = emulator.stop();
     assert!(logged_count(&log, "lines") > 1000, "{log}");
     assert!(log.contains("checksum_errors=0"), "{log}");
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use super::TestSet;
+use super::{TestSet, terminate};
 
 /// How long an emulator gets to make its link.
 const START_LIMIT: Duration = Duration::from_secs(20);
@@ -105,18 +105,7 @@ impl WheelEmulator {
     /// SIGTERM, then its log.
     pub fn stop(mut self) -> String {
         let mut child = self.child.take().expect("running");
-        let _ = nix::sys::signal::kill(
-            nix::unistd::Pid::from_raw(child.id() as i32),
-            nix::sys::signal::Signal::SIGTERM,
-        );
-        let deadline = Instant::now() + Duration::from_secs(10);
-        while child.try_wait().ok().flatten().is_none() {
-            if Instant::now() >= deadline {
-                let _ = child.kill();
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        terminate(&mut child, Duration::from_secs(10));
         let output = child.wait_with_output().expect("output");
         assert!(!self.link.exists(), "the emulator removes its link");
         String::from_utf8_lossy(&output.stderr).into_owned()

@@ -10,6 +10,7 @@ pub mod emulators;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Condvar, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 /// The `dodger` binary under test.
@@ -83,6 +84,41 @@ pub fn processes_with(needle: &str) -> Vec<i32> {
     pids
 }
 
+/// At most this many tests of one binary drive a whole `dodger run` at
+/// once: as many as the device tests ran side by side when each family had
+/// its own binary, so the merged binary loads the machine no more than they
+/// did.
+const PARALLEL_RUNS: usize = 2;
+
+/// How many tests hold a [`RunSlot`] now, and a wake-up when one is freed.
+static RUN_SLOTS: (Mutex<usize>, Condvar) = (Mutex::new(0), Condvar::new());
+
+/// A place among the [`PARALLEL_RUNS`] tests that may run a whole set at
+/// once; take it first thing (before the emulators, whose worlds start
+/// with them), freed on drop.
+pub struct RunSlot(());
+
+impl RunSlot {
+    /// Waits for a free place.
+    pub fn take() -> Self {
+        let (busy, freed) = &RUN_SLOTS;
+        let mut busy = busy.lock().unwrap_or_else(PoisonError::into_inner);
+        while *busy >= PARALLEL_RUNS {
+            busy = freed.wait(busy).unwrap_or_else(PoisonError::into_inner);
+        }
+        *busy += 1;
+        Self(())
+    }
+}
+
+impl Drop for RunSlot {
+    fn drop(&mut self) {
+        let (busy, freed) = &RUN_SLOTS;
+        *busy.lock().unwrap_or_else(PoisonError::into_inner) -= 1;
+        freed.notify_one();
+    }
+}
+
 /// One test's service set (or any `dodger` command using its prefix).
 pub struct TestSet {
     /// The shared-memory prefix.
@@ -121,15 +157,18 @@ impl TestSet {
         command
     }
 
+    /// Starts `dodger <args>` with the given output streams.
+    fn start(&self, args: &[&str], stdout: Stdio, stderr: Stdio) -> Child {
+        self.command(args)
+            .stdout(stdout)
+            .stderr(stderr)
+            .spawn()
+            .expect("dodger starts")
+    }
+
     /// Runs `dodger <args>` to completion within `limit`, killing it after.
     pub fn run(&mut self, args: &[&str], limit: Duration) -> Output {
-        let child = self
-            .command(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("dodger starts");
-        self.child = Some(child);
+        self.child = Some(self.start(args, Stdio::piped(), Stdio::piped()));
         let deadline = Instant::now() + limit;
         loop {
             let child = self.child.as_mut().expect("just set");
@@ -145,26 +184,35 @@ impl TestSet {
         child.wait_with_output().expect("output")
     }
 
+    /// Runs `dodger run <args> --summary-json <file>` to completion within
+    /// `limit`, fails the test (with the run's stderr) unless it succeeded,
+    /// and returns the run summary.
+    pub fn run_summary(&mut self, args: &[&str], limit: Duration) -> serde_json::Value {
+        let summary_path = self.dir.path().join("summary.json");
+        let summary_arg = summary_path.to_str().expect("utf-8 path").to_string();
+        let mut full = vec!["run"];
+        full.extend_from_slice(args);
+        full.extend_from_slice(&["--summary-json", &summary_arg]);
+        let output = self.run(&full, limit);
+        assert!(
+            output.status.success(),
+            "dodger run failed: {}\n{}",
+            output.status,
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let text = std::fs::read_to_string(&summary_path).expect("summary written");
+        serde_json::from_str(&text).expect("summary is JSON")
+    }
+
     /// Starts `dodger <args>` in the background (stopped on drop).
     pub fn spawn(&mut self, args: &[&str]) {
-        let child = self
-            .command(args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("dodger starts");
-        self.child = Some(child);
+        self.child = Some(self.start(args, Stdio::null(), Stdio::inherit()));
     }
 
     /// Starts `dodger <args> --prefix <prefix>` beside the main process
     /// (a device emulator), killed on drop.
     pub fn spawn_companion(&mut self, args: &[&str]) {
-        let child = self
-            .command(args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("dodger starts");
+        let child = self.start(args, Stdio::null(), Stdio::inherit());
         self.companions.push(child);
     }
 
@@ -173,25 +221,7 @@ impl TestSet {
     pub fn stop_companions(&mut self, limit: Duration) -> bool {
         let mut clean = true;
         for mut child in self.companions.drain(..) {
-            let _ = nix::sys::signal::kill(
-                nix::unistd::Pid::from_raw(child.id() as i32),
-                nix::sys::signal::Signal::SIGTERM,
-            );
-            let deadline = Instant::now() + limit;
-            let exited = loop {
-                if let Ok(Some(_)) = child.try_wait() {
-                    break true;
-                }
-                if Instant::now() >= deadline {
-                    break false;
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            };
-            if !exited {
-                let _ = child.kill();
-                let _ = child.wait();
-                clean = false;
-            }
+            clean &= terminate(&mut child, limit);
         }
         clean
     }
@@ -212,23 +242,10 @@ impl TestSet {
     /// Stops the background process with SIGTERM and waits for it (at most
     /// `limit`); returns whether it exited by itself.
     pub fn stop(&mut self, limit: Duration) -> bool {
-        let Some(mut child) = self.child.take() else {
-            return true;
-        };
-        let _ = nix::sys::signal::kill(
-            nix::unistd::Pid::from_raw(child.id() as i32),
-            nix::sys::signal::Signal::SIGTERM,
-        );
-        let deadline = Instant::now() + limit;
-        while Instant::now() < deadline {
-            if let Ok(Some(_)) = child.try_wait() {
-                return true;
-            }
-            std::thread::sleep(Duration::from_millis(20));
+        match self.child.take() {
+            Some(mut child) => terminate(&mut child, limit),
+            None => true,
         }
-        let _ = child.kill();
-        let _ = child.wait();
-        false
     }
 
     /// Fails the test if anything of the set's prefix is left in `/dev/shm`.
@@ -287,6 +304,30 @@ impl Drop for TestSet {
             }
         }
     }
+}
+
+/// Sends `child` SIGTERM and waits at most `limit` for it to exit, then
+/// kills it; returns whether it exited by itself.
+pub fn terminate(child: &mut Child, limit: Duration) -> bool {
+    let _ = nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    );
+    let deadline = Instant::now() + limit;
+    while Instant::now() < deadline {
+        if let Ok(Some(_)) = child.try_wait() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    false
+}
+
+/// `key="<path>"`, a `--set` value naming a file.
+pub fn path_setting(key: &str, path: &Path) -> String {
+    format!("{key}={:?}", path.to_str().expect("utf-8 path"))
 }
 
 /// Runs `command` to completion with piped output, killing it if it is
