@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use lidar_driver_sim::generate::{WalkerKind, WorldKind};
 
 /// Moving-obstacle avoidance for a wheeled robot with a 2D lidar: a fuzzy
 /// speed controller, obstacle tracking, steering through gaps.
@@ -475,11 +476,11 @@ pub struct SimBatchArgs {
     /// The layout: the open walled square, the square with boxes and
     /// pillars, corridors with doorways and junctions, or one of them drawn
     /// per episode.
-    #[arg(long, value_enum, default_value_t = WorldArg::Open)]
-    pub world: WorldArg,
+    #[arg(long, value_enum, default_value_t = WorldKind::Open)]
+    pub world: WorldKind,
     /// The walkers' model.
-    #[arg(long, value_enum, default_value_t = WalkersArg::Straight)]
-    pub walkers: WalkersArg,
+    #[arg(long, value_enum, default_value_t = WalkerKind::Straight)]
+    pub walkers: WalkerKind,
     /// The folder holding the ETH / UCY obsmat files that `--walkers
     /// recorded` replays.
     #[arg(long, value_name = "DIR", default_value = "../shared/data/pedestrians")]
@@ -501,38 +502,6 @@ pub struct SimBatchArgs {
     /// The controller.
     #[command(flatten)]
     pub controller: ControllerArgs,
-}
-
-/// The layouts `--world` names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum WorldArg {
-    /// The open 12 m walled square.
-    Open,
-    /// The square with boxes and pillars on 5-20 % of its floor.
-    Clutter,
-    /// Corridors 1.6-3 m wide with doorways and junctions.
-    Corridors,
-    /// One of the three, drawn per episode.
-    Mixed,
-}
-
-/// The walker models `--walkers` names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum WalkersArg {
-    /// Straight ping-pong paths across the route.
-    Straight,
-    /// Paths that turn inside the robot's corridor.
-    Turning,
-    /// Walkers who stand 1-10 s mid-path.
-    StopGo,
-    /// 1.5-3 m/s, above the supervisor's `v_obs_max_m_s`.
-    Runner,
-    /// Social force walkers who steer round the robot and each other.
-    Social,
-    /// Real people replayed from the ETH / UCY files.
-    Recorded,
-    /// Straight, turning, stop-go or social, drawn per walker.
-    Mixed,
 }
 
 /// The controllers `--controller` names.

@@ -67,35 +67,35 @@ pub const ODOMETRY_SLIP_MAX_FRACTION: f64 = 0.01;
 /// Standard deviation of the encoders' speed noise in batches, m/s.
 pub const ENCODER_NOISE_STD_M_S: f64 = 0.01;
 
-/// Which layout a batch draws.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// Which layout a batch draws (`dodger sim --world`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum WorldKind {
-    /// The open walled square.
+    /// The open 12 m walled square.
     Open,
-    /// The square with boxes and pillars.
+    /// The square with boxes and pillars on 5-20 % of its floor.
     Clutter,
-    /// Corridors with doorways and junctions.
+    /// Corridors 1.6-3 m wide with doorways and junctions.
     Corridors,
     /// One of the three, drawn per episode.
     Mixed,
 }
 
-/// Which walkers a batch draws.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// Which walkers a batch draws (`dodger sim --walkers`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum WalkerKind {
-    /// Straight ping-pong walkers across the route.
+    /// Straight ping-pong paths across the route.
     Straight,
     /// Paths that turn inside the robot's corridor.
     Turning,
     /// Walkers who stand 1-10 s mid-path.
     StopGo,
-    /// 1.5-3 m/s, above `v_obs_max`.
+    /// 1.5-3 m/s, above the supervisor's `v_obs_max_m_s`.
     Runner,
-    /// Social force walkers.
+    /// Social force walkers who steer round the robot and each other.
     Social,
-    /// Real people replayed.
+    /// Real people replayed from the ETH / UCY files.
     Recorded,
     /// Straight, turning, stop-go or social, drawn per walker.
     Mixed,

@@ -142,13 +142,7 @@ fn print_summary(summary: &RunSummary, report: Option<&Report>) {
             "collisions          {} ({} while the robot moved)",
             sim.collisions, sim.robot_fault_collisions
         );
-        println!(
-            "min clearance       {:.3} m (moving obstacles: {:.3} m)",
-            sim.min_clearance_m, sim.min_moving_clearance_m
-        );
-        println!("time stopped        {:.2} s", sim.stopped_time_s);
-        println!("path length         {:.2} m", sim.path_length_m);
-        println!("scans               {}", sim.scans);
+        super::sim::print_motion(sim);
     }
     println!(
         "tracks              {} ({} moving; {} of {} lists had a moving track)",

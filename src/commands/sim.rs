@@ -13,12 +13,11 @@ use controller::supervisor::ObstacleSpeed;
 use controller::tracking::{Estimator, Selector};
 use indicatif::{ProgressBar, ProgressStyle};
 use lidar_driver_sim::batch::{BatchOptions, BatchSummary, run_batch};
-use lidar_driver_sim::generate::{WalkerKind, WorldKind};
 use lidar_driver_sim::{Episode, EpisodeOutcome, Policy, Scenario};
 
 use crate::cli::{
     ControllerArgs, EstimatorArg, FuzzyVariant, PolicyArg, SelectorArg, SimCommand, SupervisorArg,
-    Switch, WalkersArg, WorldArg,
+    Switch,
 };
 use crate::plot;
 
@@ -60,21 +59,8 @@ pub fn run(command: SimCommand) -> Result<()> {
             apply(&args.controller, &mut controller)?;
             let options = BatchOptions {
                 obstacles: args.obstacles,
-                world: match args.world {
-                    WorldArg::Open => WorldKind::Open,
-                    WorldArg::Clutter => WorldKind::Clutter,
-                    WorldArg::Corridors => WorldKind::Corridors,
-                    WorldArg::Mixed => WorldKind::Mixed,
-                },
-                walkers: match args.walkers {
-                    WalkersArg::Straight => WalkerKind::Straight,
-                    WalkersArg::Turning => WalkerKind::Turning,
-                    WalkersArg::StopGo => WalkerKind::StopGo,
-                    WalkersArg::Runner => WalkerKind::Runner,
-                    WalkersArg::Social => WalkerKind::Social,
-                    WalkersArg::Recorded => WalkerKind::Recorded,
-                    WalkersArg::Mixed => WalkerKind::Mixed,
-                },
+                world: args.world,
+                walkers: args.walkers,
                 pedestrians_dir: args.pedestrians.clone(),
                 episodes: args.episodes,
                 seed: args.seed,
@@ -170,6 +156,12 @@ fn print_outcome(name: &str, o: &EpisodeOutcome) {
         o.static_fault_collisions(),
         o.passive_collisions()
     );
+    print_motion(o);
+}
+
+/// The lines of an episode's outcome that `dodger sim` and `dodger run`
+/// print alike: clearance, time stopped, path length, scans.
+pub(crate) fn print_motion(o: &EpisodeOutcome) {
     println!(
         "min clearance       {:.3} m (moving obstacles: {:.3} m)",
         o.min_clearance_m, o.min_moving_clearance_m
