@@ -394,6 +394,33 @@ impl Scenario {
     }
 }
 
+/// A valid scenario of an empty world with no noise: the paper's robot at
+/// the origin with one waypoint 6 m ahead, and a 20 Hz, 360-beam lidar.
+/// Tests start from it and append tables (walls, walkers) or replace lines.
+pub const EMPTY_WORLD: &str = r#"
+name = "base"
+duration_s = 60.0
+physics_dt_s = 0.005
+seed = 1
+
+[robot]
+start = [0.0, 0.0, 0.0]
+radius_m = 0.2
+wheel_base_m = 0.3
+max_wheel_speed_m_s = 1.0
+max_accel_m_s2 = 1.0
+path = [[6.0, 0.0]]
+
+[lidar]
+beams = 360
+fov_deg = 360.0
+range_min_m = 0.05
+range_max_m = 8.0
+rate_hz = 20.0
+noise_std_m = 0.0
+dropout_probability = 0.0
+"#;
+
 impl RobotSpec {
     /// Footprint and drive limits, as the controller takes them.
     pub fn params(&self) -> RobotParams {
