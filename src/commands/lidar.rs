@@ -9,6 +9,26 @@ use clap::{Args, ValueEnum};
 use services::config::{RplidarScanMode, ScipCommand};
 use services::drivers::hokuyo::{self, Transport};
 
+/// Prints the lines the two probe reports share (their fields have the
+/// same names, the types are the drivers'): the scan's beams and rate, one
+/// revolution's returns, the checksum errors, and how long the probe took.
+macro_rules! print_scan_lines {
+    ($report:expr, $started:expr) => {{
+        let report = &$report;
+        let range = |r: Option<f32>| r.map_or("-".to_string(), |r| format!("{r:.3} m"));
+        println!("beams           {}", report.beams);
+        println!("rate            {:.2} Hz", report.rate_hz);
+        println!(
+            "one scan        {} valid beams, min {}, max {}",
+            report.valid_beams,
+            range(report.min_range_m),
+            range(report.max_range_m)
+        );
+        println!("checksum errors {}", report.checksum_errors);
+        println!("probed in       {:.2} s", $started.elapsed().as_secs_f64());
+    }};
+}
+
 /// The drivers `--driver` names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ProbeDriver {
@@ -78,7 +98,6 @@ pub fn probe(args: &ProbeArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
-    let range = |r: Option<f32>| r.map_or("-".to_string(), |r| format!("{r:.3} m"));
     println!("port            {}", report.port);
     println!(
         "model           {} (model id {:#04x}, hardware {})",
@@ -91,16 +110,7 @@ pub fn probe(args: &ProbeArgs) -> Result<()> {
         "scan            {} ({} samples a revolution)",
         report.scan_format, report.samples
     );
-    println!("beams           {}", report.beams);
-    println!("rate            {:.2} Hz", report.rate_hz);
-    println!(
-        "one scan        {} valid beams, min {}, max {}",
-        report.valid_beams,
-        range(report.min_range_m),
-        range(report.max_range_m)
-    );
-    println!("checksum errors {}", report.checksum_errors);
-    println!("probed in       {:.2} s", started.elapsed().as_secs_f64());
+    print_scan_lines!(report, started);
     Ok(())
 }
 
@@ -123,7 +133,6 @@ fn probe_hokuyo(args: &ProbeArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
-    let range = |r: Option<f32>| r.map_or("-".to_string(), |r| format!("{r:.3} m"));
     println!("device          {}", report.device);
     println!("model           {} ({})", report.model, report.product);
     println!("vendor          {}", report.vendor);
@@ -135,15 +144,6 @@ fn probe_hokuyo(args: &ProbeArgs) -> Result<()> {
         "scan            {} ({} beams over {:.1} degrees, motor {} rpm)",
         report.scan_command, report.beams, report.fov_deg, report.motor_rpm
     );
-    println!("beams           {}", report.beams);
-    println!("rate            {:.2} Hz", report.rate_hz);
-    println!(
-        "one scan        {} valid beams, min {}, max {}",
-        report.valid_beams,
-        range(report.min_range_m),
-        range(report.max_range_m)
-    );
-    println!("checksum errors {}", report.checksum_errors);
-    println!("probed in       {:.2} s", started.elapsed().as_secs_f64());
+    print_scan_lines!(report, started);
     Ok(())
 }
