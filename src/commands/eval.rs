@@ -40,19 +40,7 @@ pub fn tracking(args: &EvalTrackingArgs) -> Result<()> {
     let mut scans = Vec::new();
     let started = Instant::now();
     let summary = track_recording(recording, &options, |scan| {
-        let tracks = scan
-            .tracks()
-            .iter()
-            .filter(|t| scored(args.score, t.track_state()))
-            .filter_map(|t| {
-                let p = scan.to_sensor(t.x_m, t.y_m)?;
-                Some(Person {
-                    id: t.id,
-                    x_m: p.x,
-                    y_m: p.y,
-                })
-            })
-            .collect();
+        let tracks = scan.people_in_sensor_frame(|state| scored(args.score, state));
         scans.push(ScanEstimates {
             record_time_ns: scan.record_time_ns,
             tracks,

@@ -13,7 +13,9 @@ pub mod clear_mot;
 use controller::geometry::RobotState;
 use controller::robot::RobotParams;
 use controller::tracking::{Tracker, TrackingConfig};
-use ipc_types::{LaserScan, Odometry, PerceptionStatus, Track, TrackedObstacles, Zeroable};
+use ipc_types::{
+    LaserScan, MotionState, Odometry, PerceptionStatus, Track, TrackedObstacles, Zeroable,
+};
 use nalgebra::{Isometry2, Point2, Vector2};
 
 use crate::config::OdometrySource;
@@ -47,6 +49,27 @@ impl TrackedScan<'_> {
     pub fn to_sensor(&self, x_m: f64, y_m: f64) -> Option<Point2<f64>> {
         self.sensor_in_odom
             .map(|pose| pose.inverse_transform_point(&Point2::new(x_m, y_m)))
+    }
+
+    /// The tracks whose state `keep` accepts, as people at their positions
+    /// in the sensor's frame (what [`clear_mot`] scores); none when the
+    /// pose is unknown.
+    pub fn people_in_sensor_frame(
+        &self,
+        keep: impl Fn(MotionState) -> bool,
+    ) -> Vec<clear_mot::Person> {
+        self.tracks()
+            .iter()
+            .filter(|t| keep(t.track_state()))
+            .filter_map(|t| {
+                let p = self.to_sensor(t.x_m, t.y_m)?;
+                Some(clear_mot::Person {
+                    id: t.id,
+                    x_m: p.x,
+                    y_m: p.y,
+                })
+            })
+            .collect()
     }
 
     /// A velocity of the odometry frame in the sensor's frame, when the pose is known.
