@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 
 use crate::support::emulators::{WheelEmulator, logged_count};
 use crate::support::{RunSlot, TestSet, dodger, output_within, path_setting};
+use crate::{assert_goal_without_contact, paper_run};
 
 fn probe(port: &Path, extra: &[&str]) -> std::process::Output {
     probe_as("roboclaw", port, extra)
@@ -24,7 +25,7 @@ fn probe_as(backend: &str, port: &Path, extra: &[&str]) -> std::process::Output 
     output_within(command, Duration::from_secs(20))
 }
 
-/// Drives `dodger run` on the paper crossing through an emulated board of
+/// Drives the set on the paper crossing through an emulated board of
 /// `backend` (as the emulator's protocol) on a pty, and returns the run
 /// summary and the emulator's log.
 fn paper_run_through(set: &mut TestSet, backend: &str) -> (serde_json::Value, String) {
@@ -32,17 +33,7 @@ fn paper_run_through(set: &mut TestSet, backend: &str) -> (serde_json::Value, St
     let emulator = WheelEmulator::start(set, backend, &link);
     let backend_setting = format!("actuator.backend={backend:?}");
     let port = path_setting("actuator.port", &link);
-    let summary = set.run_summary(
-        &[
-            "--scenario",
-            "scenarios/paper-crossing.toml",
-            "--set",
-            &backend_setting,
-            "--set",
-            &port,
-        ],
-        Duration::from_secs(120),
-    );
+    let summary = paper_run(set, &[&backend_setting, &port]);
     (summary, emulator.stop())
 }
 
@@ -62,21 +53,17 @@ fn paper_crossing_through_the_emulated_roboclaw_reaches_the_goal_without_a_robot
     let _slot = RunSlot::take();
     let mut set = TestSet::new("roboclawrun");
     let (summary, log) = paper_run_through(&mut set, "roboclaw");
-    let sim = &summary["run"]["sim"];
-    assert_eq!(sim["goal_reached"], true, "{summary:#}");
     // As for the sim backend (tests/service_set.rs): no collision of the
     // robot's making. On this loaded machine one run in four so far had a
     // walker walk into the robot while it stood waiting (collisions 2,
     // robot_fault_collisions 0); see the report of issue 10.
-    assert_eq!(sim["robot_fault_collisions"], 0, "{summary:#}");
-    assert_eq!(summary["run"]["ended_by"], "goal", "{summary:#}");
+    assert_goal_without_contact(&summary);
     // The wheels were driven through the pty: thousands of packets, none
     // refused.
     let packets = logged_count(&log, "packets");
     assert!(packets > 1000, "{packets} packets\n{log}");
     assert!(log.contains("crc_errors=0"), "{log}");
-    assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
-    set.assert_no_shm_left();
+    set.assert_stops_clean();
 }
 
 #[test]
@@ -188,12 +175,8 @@ fn paper_crossing_through_the_emulated_odrive_reaches_the_goal_without_a_robot_f
     let _slot = RunSlot::take();
     let mut set = TestSet::new("odriverun");
     let (summary, log) = paper_run_through(&mut set, "odrive");
-    let sim = &summary["run"]["sim"];
-    assert_eq!(summary["run"]["ended_by"], "goal", "{summary:#}");
-    assert_eq!(sim["goal_reached"], true, "{summary:#}");
-    assert_eq!(sim["robot_fault_collisions"], 0, "{summary:#}");
+    assert_goal_without_contact(&summary);
     assert!(logged_count(&log, "lines") > 1000, "{log}");
     assert!(log.contains("checksum_errors=0"), "{log}");
-    assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
-    set.assert_no_shm_left();
+    set.assert_stops_clean();
 }

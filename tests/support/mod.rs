@@ -10,7 +10,7 @@ pub mod emulators;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::{Condvar, Mutex, PoisonError};
+use std::sync::{Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
 /// The `dodger` binary under test.
@@ -84,38 +84,23 @@ pub fn processes_with(needle: &str) -> Vec<i32> {
     pids
 }
 
-/// At most this many tests of one binary drive a whole `dodger run` at
-/// once: as many as the device tests ran side by side when each family had
-/// its own binary, so the merged binary loads the machine no more than they
-/// did.
-const PARALLEL_RUNS: usize = 2;
+/// Held by the test of a binary that drives a whole `dodger run` now: one
+/// at a time, so that a binary holding several such tests loads the machine
+/// no more than one run does (the real-time runs judge the robot's timing).
+static WHOLE_RUN: Mutex<()> = Mutex::new(());
 
-/// How many tests hold a [`RunSlot`] now, and a wake-up when one is freed.
-static RUN_SLOTS: (Mutex<usize>, Condvar) = (Mutex::new(0), Condvar::new());
-
-/// A place among the [`PARALLEL_RUNS`] tests that may run a whole set at
-/// once; take it first thing (before the emulators, whose worlds start
-/// with them), freed on drop.
-pub struct RunSlot(());
-
-impl RunSlot {
-    /// Waits for a free place.
-    pub fn take() -> Self {
-        let (busy, freed) = &RUN_SLOTS;
-        let mut busy = busy.lock().unwrap_or_else(PoisonError::into_inner);
-        while *busy >= PARALLEL_RUNS {
-            busy = freed.wait(busy).unwrap_or_else(PoisonError::into_inner);
-        }
-        *busy += 1;
-        Self(())
-    }
+/// The right to drive a whole run; take it first thing (before the
+/// emulators, whose worlds start with them), freed on drop.
+pub struct RunSlot {
+    _held: MutexGuard<'static, ()>,
 }
 
-impl Drop for RunSlot {
-    fn drop(&mut self) {
-        let (busy, freed) = &RUN_SLOTS;
-        *busy.lock().unwrap_or_else(PoisonError::into_inner) -= 1;
-        freed.notify_one();
+impl RunSlot {
+    /// Waits until no other test of the binary drives a run.
+    pub fn take() -> Self {
+        Self {
+            _held: WHOLE_RUN.lock().unwrap_or_else(PoisonError::into_inner),
+        }
     }
 }
 
@@ -252,6 +237,21 @@ impl TestSet {
     pub fn assert_no_shm_left(&self) {
         let left = shm_entries(&self.prefix);
         assert!(left.is_empty(), "left: {left:?}");
+    }
+
+    /// Stops the companions (each must exit by itself on SIGTERM within
+    /// 5 s), then fails the test if a process of the set or anything of
+    /// its prefix in `/dev/shm` is left.
+    pub fn assert_stops_clean(&mut self) {
+        assert!(
+            self.stop_companions(Duration::from_secs(5)),
+            "the companions stop on SIGTERM"
+        );
+        assert!(
+            self.wait_for_no_processes(Duration::from_secs(5))
+                .is_empty()
+        );
+        self.assert_no_shm_left();
     }
 
     /// Waits up to `limit` for the set's processes to be gone.
