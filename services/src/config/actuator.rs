@@ -171,14 +171,7 @@ impl ActuatorConfig {
                 "a multiple of 100 (the RoboClaw's unit)",
             ));
         }
-        check_range(
-            prefix,
-            "reply_timeout_ms",
-            self.reply_timeout_ms,
-            2.0,
-            100.0,
-        )?;
-        self.validate_wheels(prefix)
+        self.validate_reply_and_wheels(prefix)
     }
 
     /// The ODrive's keys (the port is checked already).
@@ -204,6 +197,11 @@ impl ActuatorConfig {
             10.0,
             10_000.0,
         )?;
+        self.validate_reply_and_wheels(prefix)
+    }
+
+    /// The reply timeout, channels and signs, for every hardware backend.
+    fn validate_reply_and_wheels(&self, prefix: &str) -> Result<(), InvalidValue> {
         check_range(
             prefix,
             "reply_timeout_ms",
@@ -211,11 +209,6 @@ impl ActuatorConfig {
             2.0,
             100.0,
         )?;
-        self.validate_wheels(prefix)
-    }
-
-    /// Channels and signs, for every hardware backend.
-    fn validate_wheels(&self, prefix: &str) -> Result<(), InvalidValue> {
         check_range(prefix, "left_channel", self.left_channel, 0, 1)?;
         check_range(prefix, "right_channel", self.right_channel, 0, 1)?;
         if self.left_channel == self.right_channel {
