@@ -14,6 +14,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
 
+use services::replay::bag_writer::{BAG_MAGIC, BagWriter, bag_time};
 use support::{TestSet, output_within, processes_with, root};
 
 /// How long a command that must fail at once may take before the test gives up.
@@ -572,42 +573,14 @@ fn replaying_a_bag_with_a_flipped_byte_in_a_scan_message_plays_the_scans_before_
     assert_played(&output, summary.as_ref(), 25);
 }
 
-// --- A small ROS 1 bag writer ---------------------------------------------------------
+// --- A small ROS 1 bag ---------------------------------------------------------
 
-const BAG_MAGIC: &[u8] = b"#ROSBAG V2.0\n";
 /// MD5 of the `sensor_msgs/LaserScan` definition.
 const LASER_SCAN_MD5: &str = "90c7ef2dc6895d81024acba2ac42f369";
 /// Beams of the scans [`small_bag`] writes.
 const SMALL_BAG_BEAMS: usize = 181;
 /// Bytes after a scan's ranges: the intensities' count (0).
 const SCAN_TAIL_BYTES: usize = 4;
-
-/// One header field: `u32 length, name=value`.
-fn field(name: &str, value: &[u8]) -> Vec<u8> {
-    let mut out = ((name.len() + 1 + value.len()) as u32)
-        .to_le_bytes()
-        .to_vec();
-    out.extend_from_slice(name.as_bytes());
-    out.push(b'=');
-    out.extend_from_slice(value);
-    out
-}
-
-/// One record: `u32 header_len, header fields, u32 data_len, data`.
-fn record(fields: &[(&str, &[u8])], data: &[u8]) -> Vec<u8> {
-    let header: Vec<u8> = fields.iter().flat_map(|(n, v)| field(n, v)).collect();
-    let mut out = (header.len() as u32).to_le_bytes().to_vec();
-    out.extend(header);
-    out.extend((data.len() as u32).to_le_bytes());
-    out.extend_from_slice(data);
-    out
-}
-
-fn bag_time(time_ns: u64) -> Vec<u8> {
-    let mut out = ((time_ns / 1_000_000_000) as u32).to_le_bytes().to_vec();
-    out.extend(((time_ns % 1_000_000_000) as u32).to_le_bytes());
-    out
-}
 
 /// A serialised `sensor_msgs/LaserScan`: [`SMALL_BAG_BEAMS`] beams over
 /// 180 degrees, 2 m away but a 0.5 m object at 60 to 70 degrees.
@@ -641,59 +614,13 @@ fn laser_scan_message(stamp_ns: u64) -> Vec<u8> {
 /// A bag of `scans` scans on `/scan` at 10 Hz in one uncompressed chunk,
 /// without an index section (the reader needs none).
 fn small_bag(scans: u64) -> Vec<u8> {
-    let mut chunk = Vec::new();
-    let mut connection = Vec::new();
-    for (name, value) in [
-        ("topic", "/scan"),
-        ("type", "sensor_msgs/LaserScan"),
-        ("md5sum", LASER_SCAN_MD5),
-        ("message_definition", ""),
-    ] {
-        connection.extend(field(name, value.as_bytes()));
-    }
-    chunk.extend(record(
-        &[
-            ("op", &[0x07]),
-            ("conn", &0u32.to_le_bytes()),
-            ("topic", b"/scan"),
-        ],
-        &connection,
-    ));
+    let mut bag = BagWriter::new();
+    bag.connection(0, "/scan", "sensor_msgs/LaserScan", LASER_SCAN_MD5);
     for k in 0..scans {
         let time_ns = 1_000_000_000 + k * 100_000_000;
-        chunk.extend(record(
-            &[
-                ("op", &[0x02]),
-                ("conn", &0u32.to_le_bytes()),
-                ("time", &bag_time(time_ns)),
-            ],
-            &laser_scan_message(time_ns),
-        ));
+        bag.message(0, time_ns, &laser_scan_message(time_ns));
     }
-    let chunk_record = record(
-        &[
-            ("op", &[0x05]),
-            ("compression", b"none"),
-            ("size", &(chunk.len() as u32).to_le_bytes()),
-        ],
-        &chunk,
-    );
-    let bag_header = |index_pos: u64| {
-        record(
-            &[
-                ("op", &[0x03]),
-                ("index_pos", &index_pos.to_le_bytes()),
-                ("conn_count", &1u32.to_le_bytes()),
-                ("chunk_count", &1u32.to_le_bytes()),
-            ],
-            &[b' '; 64],
-        )
-    };
-    let index_pos = (BAG_MAGIC.len() + bag_header(0).len() + chunk_record.len()) as u64;
-    let mut out = BAG_MAGIC.to_vec();
-    out.extend(bag_header(index_pos));
-    out.extend(chunk_record);
-    out
+    bag.bytes()
 }
 
 #[test]

@@ -34,6 +34,7 @@
 //! # Ok::<(), ReplayError>(())
 //! ```
 
+pub mod bag_writer;
 mod carmen;
 mod cursor;
 mod error;
