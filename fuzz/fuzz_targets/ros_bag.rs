@@ -5,6 +5,8 @@
 
 #![no_main]
 
+mod recording_check;
+
 use std::path::Path;
 
 use libfuzzer_sys::fuzz_target;
@@ -19,21 +21,7 @@ fuzz_target!(|data: &[u8]| {
         odometry_topic: (choice & 2 != 0).then(|| "odom".to_string()),
     };
     match Recording::from_bag_bytes(Path::new("fuzz.bag"), bag, &options) {
-        Ok(recording) => {
-            let _ = recording.summary().to_string();
-            let mut last_ns = 0;
-            for event in recording {
-                match event {
-                    Ok(event) => {
-                        assert!(event.time_ns() >= last_ns, "time went backwards");
-                        last_ns = event.time_ns();
-                    }
-                    Err(error) => {
-                        let _ = error.to_string();
-                    }
-                }
-            }
-        }
+        Ok(recording) => recording_check::check(recording),
         Err(error) => {
             let _ = error.to_string();
         }
