@@ -1,7 +1,5 @@
 //! The deployment files: `dodger install` writes units that systemd accepts.
 
-mod support;
-
 use std::process::Command;
 
 #[test]
@@ -14,7 +12,7 @@ fn installed_units_pass_systemd_analyze_verify() {
     let dir = tempfile::tempdir().expect("a temporary folder");
     let prefix = dir.path().join("usr");
     let units = dir.path().join("units");
-    let output = Command::new(support::dodger())
+    let output = Command::new(crate::support::dodger())
         .args(["install", "--prefix"])
         .arg(&prefix)
         .arg("--config-dir")
@@ -61,7 +59,7 @@ fn installed_units_pass_systemd_analyze_verify() {
 #[test]
 fn the_installed_configuration_file_is_valid() {
     let config = services::config::Layers::new()
-        .file(&support::root().join("dodger.toml"))
+        .file(&crate::support::root().join("dodger.toml"))
         .and_then(|l| l.build());
     assert!(config.is_ok(), "{config:?}");
 }

@@ -1,13 +1,11 @@
 //! Access to the set's shared memory: owner-only files, and a process of
 //! another user cannot open the command topic.
 
-mod support;
-
 use std::os::unix::fs::PermissionsExt;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use support::{TestSet, shm_entries};
+use crate::support::{TestSet, shm_entries};
 
 const ENDLESS: &str = "scenarios/endless-square.toml";
 
@@ -85,7 +83,7 @@ fn a_process_of_another_user_cannot_open_the_command_topic() {
         .tempdir()
         .expect("dir");
     let binary = dir.path().join("dodger");
-    std::fs::copy(support::dodger(), &binary).expect("copy");
+    std::fs::copy(crate::support::dodger(), &binary).expect("copy");
     std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).expect("chmod");
     std::fs::set_permissions(&binary, std::fs::Permissions::from_mode(0o755)).expect("chmod");
     let output = Command::new("runuser")
