@@ -10,6 +10,7 @@ pub mod emulators;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
 /// The `dodger` binary under test.
@@ -83,6 +84,26 @@ pub fn processes_with(needle: &str) -> Vec<i32> {
     pids
 }
 
+/// Held by the test of a binary that drives a whole `dodger run` now: one
+/// at a time, so that a binary holding several such tests loads the machine
+/// no more than one run does (the real-time runs judge the robot's timing).
+static WHOLE_RUN: Mutex<()> = Mutex::new(());
+
+/// The right to drive a whole run; take it first thing (before the
+/// emulators, whose worlds start with them), freed on drop.
+pub struct RunSlot {
+    _held: MutexGuard<'static, ()>,
+}
+
+impl RunSlot {
+    /// Waits until no other test of the binary drives a run.
+    pub fn take() -> Self {
+        Self {
+            _held: WHOLE_RUN.lock().unwrap_or_else(PoisonError::into_inner),
+        }
+    }
+}
+
 /// One test's service set (or any `dodger` command using its prefix).
 pub struct TestSet {
     /// The shared-memory prefix.
@@ -121,15 +142,18 @@ impl TestSet {
         command
     }
 
+    /// Starts `dodger <args>` with the given output streams.
+    fn start(&self, args: &[&str], stdout: Stdio, stderr: Stdio) -> Child {
+        self.command(args)
+            .stdout(stdout)
+            .stderr(stderr)
+            .spawn()
+            .expect("dodger starts")
+    }
+
     /// Runs `dodger <args>` to completion within `limit`, killing it after.
     pub fn run(&mut self, args: &[&str], limit: Duration) -> Output {
-        let child = self
-            .command(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("dodger starts");
-        self.child = Some(child);
+        self.child = Some(self.start(args, Stdio::piped(), Stdio::piped()));
         let deadline = Instant::now() + limit;
         loop {
             let child = self.child.as_mut().expect("just set");
@@ -145,26 +169,35 @@ impl TestSet {
         child.wait_with_output().expect("output")
     }
 
+    /// Runs `dodger run <args> --summary-json <file>` to completion within
+    /// `limit`, fails the test (with the run's stderr) unless it succeeded,
+    /// and returns the run summary.
+    pub fn run_summary(&mut self, args: &[&str], limit: Duration) -> serde_json::Value {
+        let summary_path = self.dir.path().join("summary.json");
+        let summary_arg = summary_path.to_str().expect("utf-8 path").to_string();
+        let mut full = vec!["run"];
+        full.extend_from_slice(args);
+        full.extend_from_slice(&["--summary-json", &summary_arg]);
+        let output = self.run(&full, limit);
+        assert!(
+            output.status.success(),
+            "dodger run failed: {}\n{}",
+            output.status,
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let text = std::fs::read_to_string(&summary_path).expect("summary written");
+        serde_json::from_str(&text).expect("summary is JSON")
+    }
+
     /// Starts `dodger <args>` in the background (stopped on drop).
     pub fn spawn(&mut self, args: &[&str]) {
-        let child = self
-            .command(args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("dodger starts");
-        self.child = Some(child);
+        self.child = Some(self.start(args, Stdio::null(), Stdio::inherit()));
     }
 
     /// Starts `dodger <args> --prefix <prefix>` beside the main process
     /// (a device emulator), killed on drop.
     pub fn spawn_companion(&mut self, args: &[&str]) {
-        let child = self
-            .command(args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("dodger starts");
+        let child = self.start(args, Stdio::null(), Stdio::inherit());
         self.companions.push(child);
     }
 
@@ -173,25 +206,7 @@ impl TestSet {
     pub fn stop_companions(&mut self, limit: Duration) -> bool {
         let mut clean = true;
         for mut child in self.companions.drain(..) {
-            let _ = nix::sys::signal::kill(
-                nix::unistd::Pid::from_raw(child.id() as i32),
-                nix::sys::signal::Signal::SIGTERM,
-            );
-            let deadline = Instant::now() + limit;
-            let exited = loop {
-                if let Ok(Some(_)) = child.try_wait() {
-                    break true;
-                }
-                if Instant::now() >= deadline {
-                    break false;
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            };
-            if !exited {
-                let _ = child.kill();
-                let _ = child.wait();
-                clean = false;
-            }
+            clean &= terminate(&mut child, limit);
         }
         clean
     }
@@ -212,29 +227,31 @@ impl TestSet {
     /// Stops the background process with SIGTERM and waits for it (at most
     /// `limit`); returns whether it exited by itself.
     pub fn stop(&mut self, limit: Duration) -> bool {
-        let Some(mut child) = self.child.take() else {
-            return true;
-        };
-        let _ = nix::sys::signal::kill(
-            nix::unistd::Pid::from_raw(child.id() as i32),
-            nix::sys::signal::Signal::SIGTERM,
-        );
-        let deadline = Instant::now() + limit;
-        while Instant::now() < deadline {
-            if let Ok(Some(_)) = child.try_wait() {
-                return true;
-            }
-            std::thread::sleep(Duration::from_millis(20));
+        match self.child.take() {
+            Some(mut child) => terminate(&mut child, limit),
+            None => true,
         }
-        let _ = child.kill();
-        let _ = child.wait();
-        false
     }
 
     /// Fails the test if anything of the set's prefix is left in `/dev/shm`.
     pub fn assert_no_shm_left(&self) {
         let left = shm_entries(&self.prefix);
         assert!(left.is_empty(), "left: {left:?}");
+    }
+
+    /// Stops the companions (each must exit by itself on SIGTERM within
+    /// 5 s), then fails the test if a process of the set or anything of
+    /// its prefix in `/dev/shm` is left.
+    pub fn assert_stops_clean(&mut self) {
+        assert!(
+            self.stop_companions(Duration::from_secs(5)),
+            "the companions stop on SIGTERM"
+        );
+        assert!(
+            self.wait_for_no_processes(Duration::from_secs(5))
+                .is_empty()
+        );
+        self.assert_no_shm_left();
     }
 
     /// Waits up to `limit` for the set's processes to be gone.
@@ -287,6 +304,30 @@ impl Drop for TestSet {
             }
         }
     }
+}
+
+/// Sends `child` SIGTERM and waits at most `limit` for it to exit, then
+/// kills it; returns whether it exited by itself.
+pub fn terminate(child: &mut Child, limit: Duration) -> bool {
+    let _ = nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    );
+    let deadline = Instant::now() + limit;
+    while Instant::now() < deadline {
+        if let Ok(Some(_)) = child.try_wait() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    false
+}
+
+/// `key="<path>"`, a `--set` value naming a file.
+pub fn path_setting(key: &str, path: &Path) -> String {
+    format!("{key}={:?}", path.to_str().expect("utf-8 path"))
 }
 
 /// Runs `command` to completion with piped output, killing it if it is

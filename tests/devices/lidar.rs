@@ -1,0 +1,40 @@
+//! The service set on a device-paced lidar driver: `dodger emulate lidar`
+//! serves the simulated world of the paper's scenario as RPLIDAR bytes on a
+//! pseudo-terminal (or as Hokuyo SCIP 2.0 bytes on a loopback TCP port),
+//! and `dodger run` with `lidar.driver = "rplidar"` (`"hokuyo"`) drives the
+//! simulated robot through them.
+
+use crate::support::{RunSlot, TestSet, path_setting};
+use crate::{PAPER, assert_goal_without_contact, assert_scanned_by, paper_run};
+
+#[test]
+fn the_paper_scenario_through_the_emulated_rplidar_reaches_the_goal_without_contact() {
+    let _slot = RunSlot::take();
+    let mut set = TestSet::new("rplidar");
+    let link = set.dir.path().join("ttyRPLIDAR");
+    set.start_rplidar_emulator(PAPER, &link);
+    let port = path_setting("lidar.port", &link);
+    let summary = paper_run(&mut set, &["lidar.driver=\"rplidar\"", &port]);
+    // The criterion of the sim driver's run (`service_set.rs`): no contact
+    // of the robot's making. A walker may still walk into the robot while
+    // it stands and waits; the scans reach the controller a revolution
+    // (50 ms) later than the sim driver's, as a real sensor's do.
+    assert_goal_without_contact(&summary);
+    assert_scanned_by(&summary, "rplidar");
+    set.assert_stops_clean();
+    assert!(!link.exists(), "the emulator removed its link");
+}
+
+#[test]
+fn the_paper_scenario_through_the_emulated_hokuyo_over_tcp_reaches_the_goal_without_contact() {
+    let _slot = RunSlot::take();
+    let mut set = TestSet::new("hokuyo");
+    let address = set.start_hokuyo_emulator(PAPER);
+    let address_setting = format!("lidar.address={address:?}");
+    let summary = paper_run(&mut set, &["lidar.driver=\"hokuyo\"", &address_setting]);
+    // As with the RPLIDAR: no contact of the robot's making. The UST-10LX
+    // sees 270 degrees, not the sim driver's 360.
+    assert_goal_without_contact(&summary);
+    assert_scanned_by(&summary, "hokuyo");
+    set.assert_stops_clean();
+}
