@@ -43,7 +43,8 @@ use lidar_drivers::hokuyo::{
 };
 
 use super::link::{Link, LinkError};
-use super::{LidarDriver, TickOutcome};
+use super::session::{Arrived, DeviceSession, SessionDevice, SessionTick};
+use super::{LidarDriver, ScanMeta, TickOutcome, mount_f32};
 use crate::config::{LidarConfig, ScipCommand};
 use crate::stage::StageError;
 use runtime::clock::monotonic_ns;
@@ -53,9 +54,8 @@ use runtime::ipc::TopicPublisher;
 const TICK_NS: u64 = 10_000_000;
 /// How long a freshly connected sensor gets for its first scan, ns.
 const FIRST_SCAN_TIMEOUT_NS: u64 = 2_000_000_000;
-/// Reconnect backoff bounds, ns.
-const BACKOFF_MIN_NS: u64 = 200_000_000;
-const BACKOFF_MAX_NS: u64 = 2_000_000_000;
+/// Bytes read at a time.
+const READ_LEN: usize = 8192;
 /// Wait for one answer of the handshake (and for a TCP connection), ns.
 const ANSWER_TIMEOUT_NS: u64 = 500_000_000;
 /// Longest reply line read in the handshake, bytes.
@@ -322,6 +322,24 @@ impl HokuyoDevice {
     }
 }
 
+impl SessionDevice for HokuyoDevice {
+    fn link(&self) -> &Link {
+        &self.link
+    }
+
+    fn link_mut(&mut self) -> &mut Link {
+        &mut self.link
+    }
+
+    fn name(&self) -> &str {
+        &self.device
+    }
+
+    fn stop(&mut self) {
+        HokuyoDevice::stop(self);
+    }
+}
+
 fn soon(ns: u64) -> u64 {
     monotonic_ns() + ns
 }
@@ -386,17 +404,7 @@ pub struct HokuyoDriver {
     mount: [f64; 3],
     masks: BeamMasks,
     excluded: Vec<bool>,
-    device: Option<HokuyoDevice>,
-    buf: Box<[u8; 8192]>,
-    connected_ns: u64,
-    last_scan_ns: u64,
-    last_stamp_ns: Option<u64>,
-    period_ns: Option<u64>,
-    stall_scans: f64,
-    reconnect_at_ns: u64,
-    backoff_ns: u64,
-    seq: u64,
-    errors_reported: u64,
+    session: DeviceSession<HokuyoDevice>,
     status_reported: Option<Status>,
 }
 
@@ -409,91 +417,50 @@ impl HokuyoDriver {
         let command = scan_command(config.scip_command);
         let device = HokuyoDevice::connect(&transport, command)?;
         let masks = BeamMasks::new(&config.masks);
-        let now = monotonic_ns();
-        let mut driver = Self {
+        let excluded = attached(&device, &masks, "Hokuyo connected");
+        Ok(Self {
             transport,
             command,
             mount: config.mount,
             masks,
-            excluded: Vec::new(),
-            device: None,
-            buf: Box::new([0; 8192]),
-            connected_ns: now,
-            last_scan_ns: now,
-            last_stamp_ns: None,
-            period_ns: None,
-            stall_scans,
-            reconnect_at_ns: 0,
-            backoff_ns: BACKOFF_MIN_NS,
-            seq: 0,
-            errors_reported: 0,
+            excluded,
+            session: DeviceSession::new(
+                "Hokuyo",
+                device,
+                READ_LEN,
+                FIRST_SCAN_TIMEOUT_NS,
+                stall_scans,
+            ),
             status_reported: None,
-        };
-        driver.attach(device, "Hokuyo connected");
-        Ok(driver)
+        })
     }
 
     /// Scans published.
     pub fn scans(&self) -> u64 {
-        self.seq
+        self.session.scans()
     }
 
     /// The connected device's decoder counters (none while disconnected).
     pub fn decoder_stats(&self) -> Option<DecoderStats> {
-        self.device.as_ref().map(HokuyoDevice::decoder_stats)
+        self.session.device().map(HokuyoDevice::decoder_stats)
     }
+}
 
-    /// Takes a connected device: logs what it is and sizes the masks to
-    /// its beams (a reconnect may find another model).
-    fn attach(&mut self, device: HokuyoDevice, message: &'static str) {
-        let r = device.report();
-        tracing::info!(
-            device = device.device(),
-            product = %r.version_of("PROD"),
-            firmware = %r.version_of("FIRM"),
-            serial = %r.version_of("SERI"),
-            status = %r.status(),
-            beams = r.request.steps(),
-            rpm = r.parameters.motor_rpm,
-            "{message}"
-        );
-        self.excluded =
-            self.masks
-                .beam_flags(r.angle_min_rad(), r.increment_rad(), r.request.steps());
-        let now = monotonic_ns();
-        self.connected_ns = now;
-        self.last_scan_ns = now;
-        self.last_stamp_ns = None;
-        self.errors_reported = 0;
-        self.status_reported = None;
-        self.device = Some(device);
-    }
-
-    fn disconnect(&mut self, now_ns: u64, outcome: &mut TickOutcome) {
-        if let Some(mut device) = self.device.take() {
-            device.stop();
-        }
-        self.reconnect_at_ns = now_ns + self.backoff_ns;
-        outcome.device_changed = true;
-    }
-
-    fn try_reconnect(&mut self, now_ns: u64, outcome: &mut TickOutcome) {
-        match HokuyoDevice::connect(&self.transport, self.command) {
-            Ok(device) => {
-                self.attach(device, "Hokuyo reconnected");
-                self.backoff_ns = BACKOFF_MIN_NS;
-                outcome.device_changed = true;
-            }
-            Err(e) => {
-                tracing::warn!(
-                    retry_in_ms = self.backoff_ns / 1_000_000,
-                    "reconnect failed: {e}"
-                );
-                self.reconnect_at_ns = now_ns + self.backoff_ns;
-                self.backoff_ns = (self.backoff_ns * 2).min(BACKOFF_MAX_NS);
-            }
-        }
-    }
+/// A device just connected: logs what it is and gives the beams its masks
+/// exclude (a reconnect may find another model).
+fn attached(device: &HokuyoDevice, masks: &BeamMasks, message: &'static str) -> Vec<bool> {
+    let r = device.report();
+    tracing::info!(
+        device = device.device(),
+        product = %r.version_of("PROD"),
+        firmware = %r.version_of("FIRM"),
+        serial = %r.version_of("SERI"),
+        status = %r.status(),
+        beams = r.request.steps(),
+        rpm = r.parameters.motor_rpm,
+        "{message}"
+    );
+    masks.beam_flags(r.angle_min_rad(), r.increment_rad(), r.request.steps())
 }
 
 impl LidarDriver for HokuyoDriver {
@@ -507,41 +474,35 @@ impl LidarDriver for HokuyoDriver {
         _scans: &mut TopicPublisher<LaserScan>,
     ) -> Result<TickOutcome, StageError> {
         let mut outcome = TickOutcome::default();
-        let Some(device) = &self.device else {
-            if now_ns >= self.reconnect_at_ns {
-                self.try_reconnect(now_ns, &mut outcome);
+        let (transport, command) = (&self.transport, self.command);
+        match self.session.tick(now_ns, &mut outcome, || {
+            HokuyoDevice::connect(transport, command)
+        }) {
+            SessionTick::Waiting => {}
+            SessionTick::Reconnected(device) => {
+                self.excluded = attached(device, &self.masks, "Hokuyo reconnected");
+                self.status_reported = None;
             }
-            return Ok(outcome);
-        };
-        let stats = device.decoder_stats();
-        let errors = stats.checksum_errors + stats.malformed_frames;
-        if errors > self.errors_reported {
-            tracing::warn!(
-                device = device.device(),
-                checksum_errors = stats.checksum_errors,
-                malformed_frames = stats.malformed_frames,
-                "scan frames with errors dropped"
-            );
-            self.errors_reported = errors;
-        }
-        let limit_ns = match self.period_ns {
-            Some(p) if self.seq > 0 => (p as f64 * self.stall_scans) as u64,
-            _ => FIRST_SCAN_TIMEOUT_NS,
-        };
-        let since = self.last_scan_ns.max(self.connected_ns);
-        if now_ns.saturating_sub(since) > limit_ns {
-            tracing::warn!(
-                device = device.device(),
-                silent_ms = now_ns.saturating_sub(since) / 1_000_000,
-                "Hokuyo stalled: no scan; reconnecting"
-            );
-            self.disconnect(now_ns, &mut outcome);
+            SessionTick::Connected(device) => {
+                let stats = device.decoder_stats();
+                if self
+                    .session
+                    .new_errors(stats.checksum_errors + stats.malformed_frames)
+                {
+                    tracing::warn!(
+                        device = %self.transport.name(),
+                        checksum_errors = stats.checksum_errors,
+                        malformed_frames = stats.malformed_frames,
+                        "scan frames with errors dropped"
+                    );
+                }
+            }
         }
         Ok(outcome)
     }
 
     fn device(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
-        self.device.as_ref().map(HokuyoDevice::fd)
+        self.session.fd()
     }
 
     fn on_readable(
@@ -550,18 +511,15 @@ impl LidarDriver for HokuyoDriver {
         scans: &mut TopicPublisher<LaserScan>,
     ) -> Result<TickOutcome, StageError> {
         let mut outcome = TickOutcome::default();
-        let Some(device) = self.device.as_mut() else {
+        let Some(Arrived {
+            device,
+            bytes,
+            arrival_ns,
+            scans: count,
+        }) = self.session.read(now_ns, &mut outcome)
+        else {
             return Ok(outcome);
         };
-        let n = match device.link.read_available(&mut self.buf[..]) {
-            Ok(n) => n,
-            Err(e) => {
-                tracing::warn!(device = device.device(), "Hokuyo lost: {e}; reconnecting");
-                self.disconnect(now_ns, &mut outcome);
-                return Ok(outcome);
-            }
-        };
-        let arrival_ns = monotonic_ns();
         let stamp_ns = arrival_ns
             .saturating_sub(device.frame_transfer_ns())
             .saturating_sub(device.report.sweep_ns());
@@ -574,37 +532,26 @@ impl LidarDriver for HokuyoDriver {
         let increment = report.increment_rad() as f32;
         let nominal_period_ns = report.frame_period_ns();
         let excluded = &self.excluded;
-        let [x, y, yaw] = self.mount;
+        let mount = mount_f32(self.mount);
         let mut failed = None;
         let mut status_seen = None;
-        let seq = &mut self.seq;
-        let last_stamp = &mut self.last_stamp_ns;
-        let period = &mut self.period_ns;
-        decoder.push(&self.buf[..n], |event| match event {
+        decoder.push(bytes, |event| match event {
             StreamEvent::Scan(frame) => {
                 if failed.is_some() {
                     return;
                 }
-                if let Some(last) = *last_stamp {
-                    let measured = stamp_ns.saturating_sub(last);
-                    if measured > 0 {
-                        *period = Some(measured);
-                    }
-                }
-                *last_stamp = Some(stamp_ns);
-                let period_s = period.unwrap_or(nominal_period_ns) as f32 * 1e-9;
-                let this_seq = *seq;
+                let meta = ScanMeta {
+                    seq: count.seq,
+                    origin_ns: stamp_ns,
+                    angle_min_rad: angle_min,
+                    angle_increment_rad: increment,
+                    range_min_m: range_min_mm as f32 / 1000.0,
+                    range_max_m: range_max_mm as f32 / 1000.0,
+                    scan_period_s: count.stamp(stamp_ns, nominal_period_ns) as f32 * 1e-9,
+                    mount,
+                };
                 let result = scans.publish(|scan| {
-                    scan.header.origin_scan_seq = this_seq;
-                    scan.header.origin_scan_time_ns = stamp_ns;
-                    scan.angle_min_rad = angle_min;
-                    scan.angle_increment_rad = increment;
-                    scan.range_min_m = range_min_mm as f32 / 1000.0;
-                    scan.range_max_m = range_max_mm as f32 / 1000.0;
-                    scan.scan_period_s = period_s;
-                    scan.sensor_x_m = x as f32;
-                    scan.sensor_y_m = y as f32;
-                    scan.sensor_yaw_rad = yaw as f32;
+                    meta.write_to(scan);
                     let kept = frame.ranges_mm.len().min(scan.ranges_m.len());
                     for (i, (range, &mm)) in scan.ranges_m[..kept]
                         .iter_mut()
@@ -624,8 +571,8 @@ impl LidarDriver for HokuyoDriver {
                 });
                 match result {
                     Ok(_) => {
-                        outcome.scan = Some((this_seq, stamp_ns));
-                        *seq += 1;
+                        outcome.scan = Some((meta.seq, stamp_ns));
+                        count.published(arrival_ns);
                     }
                     Err(e) => failed = Some(e),
                 }
@@ -634,9 +581,6 @@ impl LidarDriver for HokuyoDriver {
         });
         if let Some(e) = failed {
             return Err(e.into());
-        }
-        if outcome.scan.is_some() {
-            self.last_scan_ns = arrival_ns;
         }
         if let Some(status) = status_seen
             && self.status_reported != Some(status)
@@ -651,14 +595,6 @@ impl LidarDriver for HokuyoDriver {
             self.status_reported = Some(status);
         }
         Ok(outcome)
-    }
-}
-
-impl Drop for HokuyoDriver {
-    fn drop(&mut self) {
-        if let Some(device) = &mut self.device {
-            device.stop();
-        }
     }
 }
 

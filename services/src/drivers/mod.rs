@@ -13,6 +13,7 @@ pub mod link;
 pub mod replay;
 pub mod ros2;
 pub mod rplidar;
+pub mod session;
 pub mod sim;
 
 use std::os::fd::BorrowedFd;
@@ -34,6 +35,51 @@ pub struct TickOutcome {
     /// The device's descriptor was closed or replaced: the loop must stop
     /// watching the old one and watch [`LidarDriver::device`] again.
     pub device_changed: bool,
+}
+
+/// What a driver writes into a published scan beside its ranges.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScanMeta {
+    /// The scan's sequence number at its source.
+    pub seq: u64,
+    /// When the scan was taken, monotonic ns.
+    pub origin_ns: u64,
+    /// Angle of beam 0, rad.
+    pub angle_min_rad: f32,
+    /// Angle between beams, rad.
+    pub angle_increment_rad: f32,
+    /// Shortest valid range, m.
+    pub range_min_m: f32,
+    /// Longest valid range, m.
+    pub range_max_m: f32,
+    /// Time between scans, s.
+    pub scan_period_s: f32,
+    /// The sensor's pose on the robot: x, y (m) and yaw (rad).
+    pub mount: [f32; 3],
+}
+
+impl ScanMeta {
+    /// Writes these fields into `scan` (its header's origin and the scan's
+    /// geometry; the ranges are the caller's).
+    pub fn write_to(&self, scan: &mut LaserScan) {
+        scan.header.origin_scan_seq = self.seq;
+        scan.header.origin_scan_time_ns = self.origin_ns;
+        scan.angle_min_rad = self.angle_min_rad;
+        scan.angle_increment_rad = self.angle_increment_rad;
+        scan.range_min_m = self.range_min_m;
+        scan.range_max_m = self.range_max_m;
+        scan.scan_period_s = self.scan_period_s;
+        let [x, y, yaw] = self.mount;
+        scan.sensor_x_m = x;
+        scan.sensor_y_m = y;
+        scan.sensor_yaw_rad = yaw;
+    }
+}
+
+/// A mount of the configuration (`lidar.mount`: x, y in m, yaw in rad) as
+/// the scan carries it.
+pub fn mount_f32(mount: [f64; 3]) -> [f32; 3] {
+    mount.map(|v| v as f32)
 }
 
 /// A source of scans, ticked by the `lidar` process's fixed-rate loop.

@@ -33,7 +33,8 @@ use lidar_drivers::rplidar::{
 };
 
 use super::link::{Link, LinkError};
-use super::{LidarDriver, TickOutcome};
+use super::session::{Arrived, DeviceSession, SessionDevice, SessionTick};
+use super::{LidarDriver, ScanMeta, TickOutcome, mount_f32};
 use crate::config::{LidarConfig, RplidarScanMode};
 use crate::stage::StageError;
 use runtime::clock::monotonic_ns;
@@ -47,9 +48,8 @@ pub const RANGE_MIN_M: f32 = 0.15;
 const TICK_NS: u64 = 10_000_000;
 /// How long a freshly connected sensor gets for its first scan, ns.
 const FIRST_SCAN_TIMEOUT_NS: u64 = 3_000_000_000;
-/// Reconnect backoff bounds, ns.
-const BACKOFF_MIN_NS: u64 = 200_000_000;
-const BACKOFF_MAX_NS: u64 = 2_000_000_000;
+/// Bytes read at a time.
+const READ_LEN: usize = 4096;
 /// Wait for one answer of the handshake, ns.
 const ANSWER_TIMEOUT_NS: u64 = 500_000_000;
 
@@ -298,6 +298,24 @@ impl RplidarDevice {
     }
 }
 
+impl SessionDevice for RplidarDevice {
+    fn link(&self) -> &Link {
+        &self.link
+    }
+
+    fn link_mut(&mut self) -> &mut Link {
+        &mut self.link
+    }
+
+    fn name(&self) -> &str {
+        &self.port
+    }
+
+    fn stop(&mut self) {
+        RplidarDevice::stop(self);
+    }
+}
+
 /// Sends `command` and reads the descriptor of its answer, skipping any
 /// bytes before the descriptor's sync bytes.
 fn exchange(
@@ -350,18 +368,8 @@ pub struct RplidarDriver {
     mode: RplidarScanMode,
     mount: [f64; 3],
     excluded: Vec<bool>,
-    device: Option<RplidarDevice>,
+    session: DeviceSession<RplidarDevice>,
     grid: RevolutionGrid,
-    buf: Box<[u8; 4096]>,
-    connected_ns: u64,
-    last_scan_ns: u64,
-    last_boundary_ns: Option<u64>,
-    period_ns: Option<u64>,
-    stall_scans: f64,
-    reconnect_at_ns: u64,
-    backoff_ns: u64,
-    seq: u64,
-    checksum_errors_reported: u64,
 }
 
 impl RplidarDriver {
@@ -388,133 +396,89 @@ impl RplidarDriver {
             grid.increment_rad(),
             BEAMS,
         );
-        let now = monotonic_ns();
         Ok(Self {
             port,
             baud: config.baud,
             mode: config.scan_mode,
             mount: config.mount,
             excluded,
-            device: Some(device),
+            session: DeviceSession::new(
+                "RPLIDAR",
+                device,
+                READ_LEN,
+                FIRST_SCAN_TIMEOUT_NS,
+                stall_scans,
+            ),
             grid,
-            buf: Box::new([0; 4096]),
-            connected_ns: now,
-            last_scan_ns: now,
-            last_boundary_ns: None,
-            period_ns: None,
-            stall_scans,
-            reconnect_at_ns: 0,
-            backoff_ns: BACKOFF_MIN_NS,
-            seq: 0,
-            checksum_errors_reported: 0,
         })
     }
 
     /// Scans published.
     pub fn scans(&self) -> u64 {
-        self.seq
+        self.session.scans()
     }
+}
 
-    fn disconnect(&mut self, now_ns: u64, outcome: &mut TickOutcome) {
-        if let Some(mut device) = self.device.take() {
-            device.stop();
-        }
-        self.grid.reset();
-        self.last_boundary_ns = None;
-        self.reconnect_at_ns = now_ns + self.backoff_ns;
-        outcome.device_changed = true;
-    }
-
-    fn try_reconnect(&mut self, now_ns: u64, outcome: &mut TickOutcome) {
-        match RplidarDevice::connect(&self.port, self.baud, self.mode) {
-            Ok(device) => {
-                tracing::info!(port = %self.port.display(), "RPLIDAR reconnected");
-                self.device = Some(device);
-                self.backoff_ns = BACKOFF_MIN_NS;
-                let now = monotonic_ns();
-                self.connected_ns = now;
-                self.last_scan_ns = now;
-                self.checksum_errors_reported = 0;
-                outcome.device_changed = true;
-            }
-            Err(e) => {
-                tracing::warn!(
-                    retry_in_ms = self.backoff_ns / 1_000_000,
-                    "reconnect failed: {e}"
-                );
-                self.reconnect_at_ns = now_ns + self.backoff_ns;
-                self.backoff_ns = (self.backoff_ns * 2).min(BACKOFF_MAX_NS);
-            }
-        }
-    }
-
-    /// Publishes the revolution the grid completed, stamped as the module
-    /// docs say.
-    fn publish(
-        &mut self,
-        arrival_ns: u64,
-        samples_after: u64,
-        scans: &mut TopicPublisher<LaserScan>,
-        outcome: &mut TickOutcome,
-    ) -> Result<(), StageError> {
-        let Some(device) = &self.device else {
-            return Ok(());
-        };
-        let sample_ns = device.report().sample_ns();
-        let held_back = match device.report().format {
-            ScanFormat::Express => lidar_drivers::rplidar::CAPSULE_SAMPLES as u64,
-            ScanFormat::Standard => 0,
-        };
-        let transfer_ns = device.unit_transfer_ns();
-        let range_max_m = device.report().info.family().range_max_m();
-        let increment = self.grid.increment_rad() as f32;
-        let angle_min = self.grid.angle_min_rad() as f32;
-        let Some((ranges, samples)) = self.grid.take_finished() else {
-            return Ok(());
-        };
-        let scan_ns = u64::from(samples) * sample_ns;
-        let stamp_ns = arrival_ns
-            .saturating_sub(transfer_ns)
-            .saturating_sub((samples_after + held_back) * sample_ns)
-            .saturating_sub(scan_ns);
-        if let Some(last) = self.last_boundary_ns {
-            let measured = stamp_ns.saturating_sub(last);
-            if measured > 0 {
-                self.period_ns = Some(measured);
+/// Publishes the revolution `grid` completed, from bytes of `arrived`
+/// with `samples_after` samples after it, stamped as the module docs say.
+fn publish(
+    arrived: Arrived<'_, RplidarDevice>,
+    grid: &mut RevolutionGrid,
+    samples_after: u64,
+    mount: [f64; 3],
+    excluded: &[bool],
+    scans: &mut TopicPublisher<LaserScan>,
+    outcome: &mut TickOutcome,
+) -> Result<(), StageError> {
+    let Arrived {
+        device,
+        arrival_ns,
+        scans: count,
+        ..
+    } = arrived;
+    let sample_ns = device.report().sample_ns();
+    let held_back = match device.report().format {
+        ScanFormat::Express => lidar_drivers::rplidar::CAPSULE_SAMPLES as u64,
+        ScanFormat::Standard => 0,
+    };
+    let transfer_ns = device.unit_transfer_ns();
+    let range_max_m = device.report().info.family().range_max_m();
+    let increment = grid.increment_rad() as f32;
+    let angle_min = grid.angle_min_rad() as f32;
+    let Some((ranges, samples)) = grid.take_finished() else {
+        return Ok(());
+    };
+    let scan_ns = u64::from(samples) * sample_ns;
+    let stamp_ns = arrival_ns
+        .saturating_sub(transfer_ns)
+        .saturating_sub((samples_after + held_back) * sample_ns)
+        .saturating_sub(scan_ns);
+    let meta = ScanMeta {
+        seq: count.seq,
+        origin_ns: stamp_ns,
+        angle_min_rad: angle_min,
+        angle_increment_rad: increment,
+        range_min_m: RANGE_MIN_M,
+        range_max_m,
+        scan_period_s: count.stamp(stamp_ns, scan_ns) as f32 * 1e-9,
+        mount: mount_f32(mount),
+    };
+    let mut truncated = 0;
+    scans.publish(|scan| {
+        meta.write_to(scan);
+        scan.set_ranges(ranges);
+        let kept = (scan.beam_count as usize).min(MAX_BEAMS);
+        for (range, &masked) in scan.ranges_m[..kept].iter_mut().zip(excluded) {
+            if masked {
+                *range = f32::NAN;
             }
         }
-        self.last_boundary_ns = Some(stamp_ns);
-        let period_s = self.period_ns.unwrap_or(scan_ns) as f32 * 1e-9;
-        let seq = self.seq;
-        let excluded = &self.excluded;
-        let [x, y, yaw] = self.mount;
-        let mut truncated = 0;
-        scans.publish(|scan| {
-            scan.header.origin_scan_seq = seq;
-            scan.header.origin_scan_time_ns = stamp_ns;
-            scan.angle_min_rad = angle_min;
-            scan.angle_increment_rad = increment;
-            scan.range_min_m = RANGE_MIN_M;
-            scan.range_max_m = range_max_m;
-            scan.scan_period_s = period_s;
-            scan.sensor_x_m = x as f32;
-            scan.sensor_y_m = y as f32;
-            scan.sensor_yaw_rad = yaw as f32;
-            scan.set_ranges(ranges);
-            let kept = (scan.beam_count as usize).min(MAX_BEAMS);
-            for (range, &masked) in scan.ranges_m[..kept].iter_mut().zip(excluded) {
-                if masked {
-                    *range = f32::NAN;
-                }
-            }
-            truncated = u64::from(scan.truncated_beams);
-        })?;
-        self.seq += 1;
-        self.last_scan_ns = arrival_ns;
-        outcome.scan = Some((seq, stamp_ns));
-        outcome.truncated_beams += truncated;
-        Ok(())
-    }
+        truncated = u64::from(scan.truncated_beams);
+    })?;
+    count.published(arrival_ns);
+    outcome.scan = Some((meta.seq, stamp_ns));
+    outcome.truncated_beams += truncated;
+    Ok(())
 }
 
 impl LidarDriver for RplidarDriver {
@@ -528,39 +492,32 @@ impl LidarDriver for RplidarDriver {
         _scans: &mut TopicPublisher<LaserScan>,
     ) -> Result<TickOutcome, StageError> {
         let mut outcome = TickOutcome::default();
-        let Some(device) = &self.device else {
-            if now_ns >= self.reconnect_at_ns {
-                self.try_reconnect(now_ns, &mut outcome);
+        let (port, baud, mode) = (&self.port, self.baud, self.mode);
+        match self.session.tick(now_ns, &mut outcome, || {
+            RplidarDevice::connect(port, baud, mode)
+        }) {
+            SessionTick::Waiting => {}
+            SessionTick::Reconnected(_) => {
+                tracing::info!(port = %self.port.display(), "RPLIDAR reconnected");
+                // A revolution begun before the device was lost is dropped.
+                self.grid.reset();
             }
-            return Ok(outcome);
-        };
-        let errors = device.decoder_stats().checksum_errors;
-        if errors > self.checksum_errors_reported {
-            tracing::warn!(
-                port = device.port(),
-                checksum_errors = errors,
-                "scan data with checksum errors dropped"
-            );
-            self.checksum_errors_reported = errors;
-        }
-        let limit_ns = match self.period_ns {
-            Some(p) if self.seq > 0 => (p as f64 * self.stall_scans) as u64,
-            _ => FIRST_SCAN_TIMEOUT_NS,
-        };
-        let since = self.last_scan_ns.max(self.connected_ns);
-        if now_ns.saturating_sub(since) > limit_ns {
-            tracing::warn!(
-                port = %self.port.display(),
-                silent_ms = now_ns.saturating_sub(since) / 1_000_000,
-                "RPLIDAR stalled: no scan; reconnecting"
-            );
-            self.disconnect(now_ns, &mut outcome);
+            SessionTick::Connected(device) => {
+                let errors = device.decoder_stats().checksum_errors;
+                if self.session.new_errors(errors) {
+                    tracing::warn!(
+                        port = %self.port.display(),
+                        checksum_errors = errors,
+                        "scan data with checksum errors dropped"
+                    );
+                }
+            }
         }
         Ok(outcome)
     }
 
     fn device(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
-        self.device.as_ref().map(RplidarDevice::fd)
+        self.session.fd()
     }
 
     fn on_readable(
@@ -569,22 +526,13 @@ impl LidarDriver for RplidarDriver {
         scans: &mut TopicPublisher<LaserScan>,
     ) -> Result<TickOutcome, StageError> {
         let mut outcome = TickOutcome::default();
-        let Some(device) = self.device.as_mut() else {
+        let Some(arrived) = self.session.read(now_ns, &mut outcome) else {
             return Ok(outcome);
         };
-        let n = match device.link.read_available(&mut self.buf[..]) {
-            Ok(n) => n,
-            Err(e) => {
-                tracing::warn!(port = %self.port.display(), "RPLIDAR lost: {e}; reconnecting");
-                self.disconnect(now_ns, &mut outcome);
-                return Ok(outcome);
-            }
-        };
-        let arrival_ns = monotonic_ns();
         let grid = &mut self.grid;
         let mut completed = false;
         let mut samples_after = 0u64;
-        device.decoder.push(&self.buf[..n], |s| {
+        arrived.device.decoder.push(arrived.bytes, |s| {
             if grid.push(s.angle_deg, s.distance_mm, s.start) {
                 completed = true;
                 // The sample that began the next revolution.
@@ -594,17 +542,17 @@ impl LidarDriver for RplidarDriver {
             }
         });
         if completed {
-            self.publish(arrival_ns, samples_after, scans, &mut outcome)?;
+            publish(
+                arrived,
+                grid,
+                samples_after,
+                self.mount,
+                &self.excluded,
+                scans,
+                &mut outcome,
+            )?;
         }
         Ok(outcome)
-    }
-}
-
-impl Drop for RplidarDriver {
-    fn drop(&mut self) {
-        if let Some(device) = &mut self.device {
-            device.stop();
-        }
     }
 }
 
