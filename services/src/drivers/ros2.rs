@@ -26,7 +26,7 @@ use ros2_link::readiness::Readiness;
 use ros2_link::scan_check::check_scan;
 use ros2_link::stamp::StampClock;
 
-use super::{LidarDriver, TickOutcome};
+use super::{LidarDriver, ScanMeta, TickOutcome, mount_f32};
 use crate::config::LidarConfig;
 use crate::stage::StageError;
 use runtime::clock::monotonic_ns;
@@ -184,21 +184,20 @@ impl Ros2Driver {
             return Ok(());
         };
         let origin_ns = self.scan_clock.map(stamp_ns, monotonic_ns());
-        let seq = self.seq;
-        let [x, y, yaw] = self.mount;
+        let meta = ScanMeta {
+            seq: self.seq,
+            origin_ns,
+            angle_min_rad: message.angle_min,
+            angle_increment_rad: message.angle_increment,
+            range_min_m: message.range_min,
+            range_max_m: message.range_max,
+            scan_period_s: message.scan_time.max(0.0),
+            mount: mount_f32(self.mount),
+        };
         let masks = &self.masks;
         let mut truncated = 0;
         scans.publish(|scan| {
-            scan.header.origin_scan_seq = seq;
-            scan.header.origin_scan_time_ns = origin_ns;
-            scan.angle_min_rad = message.angle_min;
-            scan.angle_increment_rad = message.angle_increment;
-            scan.range_min_m = message.range_min;
-            scan.range_max_m = message.range_max;
-            scan.scan_period_s = message.scan_time.max(0.0);
-            scan.sensor_x_m = x as f32;
-            scan.sensor_y_m = y as f32;
-            scan.sensor_yaw_rad = yaw as f32;
+            meta.write_to(scan);
             scan.set_ranges(&message.ranges);
             let kept = scan.beam_count as usize;
             let (angle_min, increment) = (
@@ -213,7 +212,7 @@ impl Ros2Driver {
             truncated = u64::from(scan.truncated_beams);
         })?;
         self.seq += 1;
-        outcome.scan = Some((seq, origin_ns));
+        outcome.scan = Some((meta.seq, origin_ns));
         outcome.truncated_beams += truncated;
         Ok(())
     }

@@ -122,16 +122,17 @@ impl ScanRecord {
     /// Fills `scan` with this recorded scan, as scan `seq` taken at
     /// `stamp_ns` (the replay driver's clock, or the recording's own).
     pub fn write_to(&self, scan: &mut ipc_types::LaserScan, seq: u64, stamp_ns: u64) {
-        scan.header.origin_scan_seq = seq;
-        scan.header.origin_scan_time_ns = stamp_ns;
-        scan.angle_min_rad = self.angle_min_rad;
-        scan.angle_increment_rad = self.angle_increment_rad;
-        scan.range_min_m = self.range_min_m;
-        scan.range_max_m = self.range_max_m;
-        scan.scan_period_s = self.scan_period_s;
-        scan.sensor_x_m = self.mounting.x_m;
-        scan.sensor_y_m = self.mounting.y_m;
-        scan.sensor_yaw_rad = self.mounting.yaw_rad;
+        crate::drivers::ScanMeta {
+            seq,
+            origin_ns: stamp_ns,
+            angle_min_rad: self.angle_min_rad,
+            angle_increment_rad: self.angle_increment_rad,
+            range_min_m: self.range_min_m,
+            range_max_m: self.range_max_m,
+            scan_period_s: self.scan_period_s,
+            mount: [self.mounting.x_m, self.mounting.y_m, self.mounting.yaw_rad],
+        }
+        .write_to(scan);
         scan.set_ranges(&self.ranges_m);
     }
 }
