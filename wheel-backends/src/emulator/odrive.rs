@@ -12,7 +12,7 @@ use core::fmt::Write as _;
 use crate::odrive::errors::WATCHDOG_TIMER_EXPIRED;
 use crate::odrive::{
     AXES, AXIS_STATE_CLOSED_LOOP_CONTROL, AXIS_STATE_IDLE, CONTROL_MODE_VELOCITY_CONTROL,
-    INPUT_MODE_PASSTHROUGH, MAX_LINE_LEN, checksum,
+    INPUT_MODE_PASSTHROUGH, MAX_LINE_LEN, SliceWriter, checksum,
 };
 
 use super::pty::{EmulatorError, Pty};
@@ -222,7 +222,7 @@ impl OdriveBoard {
             return;
         };
         let mut out = [0u8; REPLY_CAPACITY];
-        let mut w = TextWriter {
+        let mut w = SliceWriter {
             out: &mut out,
             len: 0,
         };
@@ -291,7 +291,7 @@ impl OdriveBoard {
     }
 
     fn respond(&mut self, text: &str, with_checksum: bool) {
-        let mut w = TextWriter {
+        let mut w = SliceWriter {
             out: &mut self.reply,
             len: 0,
         };
@@ -304,7 +304,7 @@ impl OdriveBoard {
     }
 
     /// Writes property `name`'s value; `None` for an unknown property.
-    fn read(&self, name: &str, w: &mut TextWriter<'_>) -> Option<()> {
+    fn read(&self, name: &str, w: &mut SliceWriter<'_>) -> Option<()> {
         let (major, minor, revision) = EMULATED_FIRMWARE;
         let (hw_major, hw_minor, hw_variant) = EMULATED_HARDWARE;
         let written = match name {
@@ -380,24 +380,6 @@ fn axis_property(name: &str) -> Option<(usize, &str)> {
     let (axis, property) = rest.split_once('.')?;
     let axis = axis.parse::<usize>().ok().filter(|&a| a < AXES)?;
     Some((axis, property))
-}
-
-/// Writes text into a fixed slice, dropping what does not fit.
-struct TextWriter<'a> {
-    out: &'a mut [u8],
-    len: usize,
-}
-
-impl core::fmt::Write for TextWriter<'_> {
-    fn write_str(&mut self, s: &str) -> core::fmt::Result {
-        let end = self.len + s.len();
-        if end > self.out.len() {
-            return Err(core::fmt::Error);
-        }
-        self.out[self.len..end].copy_from_slice(s.as_bytes());
-        self.len = end;
-        Ok(())
-    }
 }
 
 /// An [`OdriveBoard`] on a [`Pty`].

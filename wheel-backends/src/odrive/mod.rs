@@ -123,10 +123,13 @@ impl core::fmt::Debug for CommandLine {
     }
 }
 
-/// Writes text into a fixed slice, refusing what does not fit.
-struct SliceWriter<'a> {
-    out: &'a mut [u8],
-    len: usize,
+/// Writes text into a fixed slice, refusing what does not fit (the host's
+/// command lines and the emulated board's replies).
+pub(crate) struct SliceWriter<'a> {
+    /// The slice.
+    pub(crate) out: &'a mut [u8],
+    /// Bytes written.
+    pub(crate) len: usize,
 }
 
 impl core::fmt::Write for SliceWriter<'_> {
