@@ -55,6 +55,56 @@ pub enum SerialError {
     },
 }
 
+/// Why an exchange with a board on a serial port failed, for a protocol
+/// whose refused replies are `R`.
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError<R: ReplyName> {
+    /// The board did not answer (whole) in time.
+    #[error("no reply within the timeout")]
+    Timeout,
+    /// A reply was garbled or refused.
+    #[error(transparent)]
+    Reply(R),
+    /// The port failed or went away.
+    #[error(transparent)]
+    Serial(SerialError),
+}
+
+/// A protocol's refused reply, with a short name for logs and counters.
+pub trait ReplyName: std::error::Error + 'static {
+    /// The short name ("checksum error", "CRC error").
+    fn name(&self) -> &'static str;
+}
+
+impl<R: ReplyName> From<SerialError> for LinkError<R> {
+    fn from(error: SerialError) -> Self {
+        match error {
+            SerialError::Timeout => LinkError::Timeout,
+            other => LinkError::Serial(other),
+        }
+    }
+}
+
+impl<R: ReplyName> LinkError<R> {
+    /// A short name for logs and counters.
+    pub fn name(&self) -> &'static str {
+        match self {
+            LinkError::Timeout => "reply timeout",
+            LinkError::Reply(reply) => reply.name(),
+            LinkError::Serial(SerialError::Hangup) => "device hung up",
+            LinkError::Serial(_) => "serial I/O error",
+        }
+    }
+
+    /// Whether the device itself is gone (a reopen is needed).
+    pub fn is_hangup(&self) -> bool {
+        matches!(
+            self,
+            LinkError::Serial(SerialError::Hangup | SerialError::Io { .. })
+        )
+    }
+}
+
 /// The termios speed of `baud`.
 pub fn baud_rate(baud: u32) -> Option<BaudRate> {
     Some(match baud {

@@ -5,7 +5,7 @@
 //! garbled reply) the link stays quiet briefly and drops whatever arrives
 //! meanwhile, before it asks again. Nothing is allocated per exchange.
 
-use crate::serial::{SerialError, SerialPort, monotonic_ns};
+use crate::serial::{ReplyName, SerialPort, monotonic_ns};
 
 use super::{
     AXES, Command, CommandLine, LineReader, ReplyError, Value, parse_feedback, parse_float,
@@ -17,49 +17,21 @@ use super::{
 pub const RESYNC_QUIET_NS: u64 = 5_000_000;
 
 /// Why an exchange failed.
-#[derive(Debug, thiserror::Error)]
-pub enum LinkError {
-    /// The board did not answer (whole) in time.
-    #[error("no reply within the timeout")]
-    Timeout,
-    /// A reply was garbled or refused.
-    #[error(transparent)]
-    Reply(#[from] ReplyError),
-    /// The port failed or went away.
-    #[error(transparent)]
-    Serial(SerialError),
-}
+pub type LinkError = crate::serial::LinkError<ReplyError>;
 
-impl From<SerialError> for LinkError {
-    fn from(error: SerialError) -> Self {
-        match error {
-            SerialError::Timeout => LinkError::Timeout,
-            other => LinkError::Serial(other),
-        }
-    }
-}
-
-impl LinkError {
-    /// A short name for logs and counters.
-    pub fn name(&self) -> &'static str {
+impl ReplyName for ReplyError {
+    fn name(&self) -> &'static str {
         match self {
-            LinkError::Timeout => "reply timeout",
-            LinkError::Reply(ReplyError::Checksum { .. } | ReplyError::NoChecksum) => {
-                "checksum error"
-            }
-            LinkError::Reply(ReplyError::Refused(_)) => "command refused",
-            LinkError::Reply(ReplyError::NotText | ReplyError::Malformed) => "malformed reply",
-            LinkError::Serial(SerialError::Hangup) => "device hung up",
-            LinkError::Serial(_) => "serial I/O error",
+            ReplyError::Checksum { .. } | ReplyError::NoChecksum => "checksum error",
+            ReplyError::Refused(_) => "command refused",
+            ReplyError::NotText | ReplyError::Malformed => "malformed reply",
         }
     }
+}
 
-    /// Whether the device itself is gone (a reopen is needed).
-    pub fn is_hangup(&self) -> bool {
-        matches!(
-            self,
-            LinkError::Serial(SerialError::Hangup | SerialError::Io { .. })
-        )
+impl From<ReplyError> for LinkError {
+    fn from(error: ReplyError) -> Self {
+        LinkError::Reply(error)
     }
 }
 

@@ -3,7 +3,7 @@
 //! silence, stale input discarded) after any error. Nothing is allocated per
 //! transaction.
 
-use crate::serial::{SerialError, SerialPort, monotonic_ns};
+use crate::serial::{ReplyName, SerialPort, monotonic_ns};
 
 use super::{
     Expect, PACKET_GAP_NS, Progress, ReplyError, ReplyParser, VERSION_MAX_LEN, command,
@@ -11,47 +11,21 @@ use super::{
 };
 
 /// Why a transaction failed.
-#[derive(Debug, thiserror::Error)]
-pub enum LinkError {
-    /// The board did not answer in time.
-    #[error("no reply within the timeout")]
-    Timeout,
-    /// The reply was garbled.
-    #[error(transparent)]
-    Reply(#[from] ReplyError),
-    /// The port failed or went away.
-    #[error(transparent)]
-    Serial(SerialError),
-}
+pub type LinkError = crate::serial::LinkError<ReplyError>;
 
-impl From<SerialError> for LinkError {
-    fn from(error: SerialError) -> Self {
-        match error {
-            SerialError::Timeout => LinkError::Timeout,
-            other => LinkError::Serial(other),
-        }
-    }
-}
-
-impl LinkError {
-    /// A short name for logs and counters.
-    pub fn name(&self) -> &'static str {
+impl ReplyName for ReplyError {
+    fn name(&self) -> &'static str {
         match self {
-            LinkError::Timeout => "reply timeout",
-            LinkError::Reply(ReplyError::Crc { .. }) => "CRC error",
-            LinkError::Reply(ReplyError::NotAck(_)) => "write not acknowledged",
-            LinkError::Reply(ReplyError::VersionTooLong) => "version too long",
-            LinkError::Serial(SerialError::Hangup) => "device hung up",
-            LinkError::Serial(_) => "serial I/O error",
+            ReplyError::Crc { .. } => "CRC error",
+            ReplyError::NotAck(_) => "write not acknowledged",
+            ReplyError::VersionTooLong => "version too long",
         }
     }
+}
 
-    /// Whether the device itself is gone (a reopen is needed).
-    pub fn is_hangup(&self) -> bool {
-        matches!(
-            self,
-            LinkError::Serial(SerialError::Hangup | SerialError::Io { .. })
-        )
+impl From<ReplyError> for LinkError {
+    fn from(error: ReplyError) -> Self {
+        LinkError::Reply(error)
     }
 }
 
