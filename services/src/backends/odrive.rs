@@ -41,14 +41,13 @@ use wheel_backends::odrive::{
 };
 use wheel_backends::serial::{SerialPort, monotonic_ns};
 
-use super::reconnect::Backoff;
+pub use super::reconnect::FAILURES_TO_LOSE;
+use super::reconnect::LinkHealth;
 use super::roboclaw::WheelMap;
 use crate::config::ActuatorConfig;
 use crate::stage::StageError;
 use crate::stages::actuator::WheelBackend;
 
-/// Failed cycles in a row that make a lost link.
-pub const FAILURES_TO_LOSE: u32 = 3;
 /// Longest wait at connect for both axes to enter closed-loop control, ns.
 pub const ARM_TIMEOUT_NS: u64 = 1_000_000_000;
 
@@ -71,14 +70,10 @@ pub struct OdriveBackend {
     reply_timeout_ns: u64,
     map: WheelMap,
     link: Option<OdriveLink>,
-    failures: u32,
-    backoff: Backoff,
+    health: LinkHealth,
     error_axis: u8,
     /// Both axes' positions, turns, and the time of their read.
     last_positions: Option<([f64; AXES], u64)>,
-    measurement: Option<(f64, f64, u64)>,
-    fault: Option<&'static str>,
-    links_lost: u64,
     firmware: Option<FirmwareVersion>,
 }
 
@@ -94,20 +89,16 @@ impl OdriveBackend {
             reply_timeout_ns: (config.reply_timeout_ms * 1e6) as u64,
             map: WheelMap::new(config).with_units_per_m(config.odrive.turns_per_m),
             link: None,
-            failures: 0,
-            backoff: Backoff::new(),
+            health: LinkHealth::new(),
             error_axis: 0,
             last_positions: None,
-            measurement: None,
-            fault: Some("not connected yet"),
-            links_lost: 0,
             firmware: None,
         }
     }
 
     /// Links lost since start.
     pub fn links_lost(&self) -> u64 {
-        self.links_lost
+        self.health.links_lost()
     }
 
     /// The link's counters, while connected.
@@ -264,10 +255,7 @@ impl OdriveBackend {
             ]);
         }
         self.last_positions = None;
-        self.failures = 0;
-        self.links_lost += 1;
-        self.fault = Some(name);
-        self.backoff.lost(now_ns);
+        self.health.lost(name, now_ns);
         tracing::warn!(
             port = %self.port.display(),
             fault = name,
@@ -294,7 +282,7 @@ impl OdriveBackend {
                     (positions[1] - before[1]) / dt_s,
                 ];
                 let (l, r) = self.map.to_wheels(rates);
-                self.measurement = Some((l, r, read_ns));
+                self.health.measured(l, r, read_ns);
             }
         }
         self.last_positions = Some((positions, read_ns));
@@ -305,13 +293,12 @@ impl OdriveBackend {
 impl WheelBackend for OdriveBackend {
     fn apply(&mut self, left_m_s: f64, right_m_s: f64, now_ns: u64) -> Result<(), StageError> {
         if self.link.is_none() {
-            if !self.backoff.due(now_ns) {
+            if !self.health.connect_due(now_ns) {
                 return Ok(());
             }
             match self.connect() {
                 Ok(version) => {
-                    self.backoff.connected();
-                    self.fault = None;
+                    self.health.connected();
                     self.firmware = Some(version);
                     tracing::info!(
                         port = %self.port.display(),
@@ -321,14 +308,13 @@ impl WheelBackend for OdriveBackend {
                     );
                 }
                 Err(reason) => {
-                    self.backoff.failed(now_ns);
-                    tracing::warn!(port = %self.port.display(), "wheel link: cannot connect: {reason}");
+                    self.health.connect_failed(now_ns, &self.port, &reason);
                     return Ok(());
                 }
             }
         }
         match self.exchange(left_m_s, right_m_s) {
-            Ok(0) => self.failures = 0,
+            Ok(0) => self.health.cycle_ok(),
             Ok(axis_error) => {
                 let name = axis_error_name(axis_error);
                 if let Some(link) = self.link.as_mut() {
@@ -341,11 +327,8 @@ impl WheelBackend for OdriveBackend {
                 );
             }
             Err(error) => {
-                self.failures += 1;
-                if error.is_hangup() || self.failures >= FAILURES_TO_LOSE {
+                if self.health.cycle_failed(&error) {
                     self.lose(error.name(), &error, now_ns);
-                } else {
-                    tracing::debug!(fault = error.name(), "wheel link: {error}");
                 }
             }
         }
@@ -353,9 +336,7 @@ impl WheelBackend for OdriveBackend {
     }
 
     fn measured(&mut self, each: &mut dyn FnMut(f64, f64, u64)) -> Result<(), StageError> {
-        if let Some((l, r, t)) = self.measurement.take() {
-            each(l, r, t);
-        }
+        self.health.take_measurement(each);
         Ok(())
     }
 
@@ -364,7 +345,7 @@ impl WheelBackend for OdriveBackend {
     }
 
     fn fault(&self) -> Option<&'static str> {
-        self.fault
+        self.health.fault()
     }
 }
 

@@ -1,4 +1,14 @@
-//! When to try a lost link again: bounded exponential backoff.
+//! A wheel backend's link to its board, the same for every board: when a
+//! lost link is tried again (bounded exponential backoff), how many failed
+//! cycles in a row lose it, the fault reported meanwhile, and the odometry
+//! sample waiting for the actuator.
+
+use std::path::Path;
+
+use wheel_backends::serial::{LinkError, ReplyName};
+
+/// Failed cycles in a row that make a lost link.
+pub const FAILURES_TO_LOSE: u32 = 3;
 
 /// First wait after a link is lost, ns.
 pub const BACKOFF_MIN_NS: u64 = 100_000_000;
@@ -48,6 +58,99 @@ impl Backoff {
     /// The link is up: the next loss starts from the shortest wait.
     pub fn connected(&mut self) {
         self.delay_ns = BACKOFF_MIN_NS;
+    }
+}
+
+/// The state of a backend's link to its board, apart from the link itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkHealth {
+    backoff: Backoff,
+    failures: u32,
+    fault: Option<&'static str>,
+    links_lost: u64,
+    measurement: Option<(f64, f64, u64)>,
+}
+
+impl Default for LinkHealth {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl LinkHealth {
+    /// Not connected yet; a connect is due at once.
+    pub fn new() -> Self {
+        Self {
+            backoff: Backoff::new(),
+            failures: 0,
+            fault: Some("not connected yet"),
+            links_lost: 0,
+            measurement: None,
+        }
+    }
+
+    /// Whether a connect is due at `now_ns` (while there is no link).
+    pub fn connect_due(&self, now_ns: u64) -> bool {
+        self.backoff.due(now_ns)
+    }
+
+    /// The link is up: no fault.
+    pub fn connected(&mut self) {
+        self.backoff.connected();
+        self.fault = None;
+    }
+
+    /// A connect to the board on `port` failed at `now_ns` for `reason`:
+    /// logged, and the next attempt waits longer.
+    pub fn connect_failed(&mut self, now_ns: u64, port: &Path, reason: &str) {
+        self.backoff.failed(now_ns);
+        tracing::warn!(port = %port.display(), "wheel link: cannot connect: {reason}");
+    }
+
+    /// A cycle went through.
+    pub fn cycle_ok(&mut self) {
+        self.failures = 0;
+    }
+
+    /// A cycle failed with `error`: whether that loses the link (a hung-up
+    /// device, or [`FAILURES_TO_LOSE`] failed cycles in a row).
+    pub fn cycle_failed<R: ReplyName>(&mut self, error: &LinkError<R>) -> bool {
+        self.failures += 1;
+        if error.is_hangup() || self.failures >= FAILURES_TO_LOSE {
+            return true;
+        }
+        tracing::debug!(fault = error.name(), "wheel link: {error}");
+        false
+    }
+
+    /// The link was lost at `now_ns` to the fault `name`.
+    pub fn lost(&mut self, name: &'static str, now_ns: u64) {
+        self.failures = 0;
+        self.links_lost += 1;
+        self.fault = Some(name);
+        self.backoff.lost(now_ns);
+    }
+
+    /// The fault, while there is one.
+    pub fn fault(&self) -> Option<&'static str> {
+        self.fault
+    }
+
+    /// Links lost since start.
+    pub fn links_lost(&self) -> u64 {
+        self.links_lost
+    }
+
+    /// The wheels were measured at `(left, right)` m/s at `read_ns`.
+    pub fn measured(&mut self, left_m_s: f64, right_m_s: f64, read_ns: u64) {
+        self.measurement = Some((left_m_s, right_m_s, read_ns));
+    }
+
+    /// Hands the measurement not yet taken to `each`.
+    pub fn take_measurement(&mut self, each: &mut dyn FnMut(f64, f64, u64)) {
+        if let Some((l, r, t)) = self.measurement.take() {
+            each(l, r, t);
+        }
     }
 }
 

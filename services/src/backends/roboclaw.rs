@@ -23,13 +23,11 @@ use wheel_backends::roboclaw::count_delta;
 use wheel_backends::roboclaw::link::{LinkError, RoboClawLink, Version};
 use wheel_backends::serial::SerialPort;
 
-use super::reconnect::Backoff;
+pub use super::reconnect::FAILURES_TO_LOSE;
+use super::reconnect::LinkHealth;
 use crate::config::ActuatorConfig;
 use crate::stage::StageError;
 use crate::stages::actuator::WheelBackend;
-
-/// Failed cycles in a row that make a lost link.
-pub const FAILURES_TO_LOSE: u32 = 3;
 
 /// How the robot's wheels map onto the board's two channels.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,13 +103,9 @@ pub struct RoboClawBackend {
     reply_timeout_ns: u64,
     map: WheelMap,
     link: Option<RoboClawLink>,
-    failures: u32,
-    backoff: Backoff,
+    health: LinkHealth,
     /// The counters and the time of the last read.
     last_counts: Option<([u32; 2], u64)>,
-    measurement: Option<(f64, f64, u64)>,
-    fault: Option<&'static str>,
-    links_lost: u64,
 }
 
 impl RoboClawBackend {
@@ -127,18 +121,14 @@ impl RoboClawBackend {
             reply_timeout_ns: (config.reply_timeout_ms * 1e6) as u64,
             map: WheelMap::new(config),
             link: None,
-            failures: 0,
-            backoff: Backoff::new(),
+            health: LinkHealth::new(),
             last_counts: None,
-            measurement: None,
-            fault: Some("not connected yet"),
-            links_lost: 0,
         }
     }
 
     /// Links lost since start.
     pub fn links_lost(&self) -> u64 {
-        self.links_lost
+        self.health.links_lost()
     }
 
     /// The link's error counters, while connected.
@@ -167,10 +157,7 @@ impl RoboClawBackend {
     fn lose(&mut self, error: &LinkError, now_ns: u64) {
         self.link = None;
         self.last_counts = None;
-        self.failures = 0;
-        self.links_lost += 1;
-        self.fault = Some(error.name());
-        self.backoff.lost(now_ns);
+        self.health.lost(error.name(), now_ns);
         tracing::warn!(
             port = %self.port.display(),
             fault = error.name(),
@@ -195,7 +182,7 @@ impl RoboClawBackend {
                     count_delta(before[1], c2) as f64 / dt_s,
                 ];
                 let (l, r) = self.map.to_wheels(delta);
-                self.measurement = Some((l, r, read_ns));
+                self.health.measured(l, r, read_ns);
             }
         }
         self.last_counts = Some(([c1, c2], read_ns));
@@ -206,13 +193,12 @@ impl RoboClawBackend {
 impl WheelBackend for RoboClawBackend {
     fn apply(&mut self, left_m_s: f64, right_m_s: f64, now_ns: u64) -> Result<(), StageError> {
         if self.link.is_none() {
-            if !self.backoff.due(now_ns) {
+            if !self.health.connect_due(now_ns) {
                 return Ok(());
             }
             match self.connect(now_ns) {
                 Ok(version) => {
-                    self.backoff.connected();
-                    self.fault = None;
+                    self.health.connected();
                     tracing::info!(
                         port = %self.port.display(),
                         version = version.as_str(),
@@ -221,20 +207,16 @@ impl WheelBackend for RoboClawBackend {
                     );
                 }
                 Err(reason) => {
-                    self.backoff.failed(now_ns);
-                    tracing::warn!(port = %self.port.display(), "wheel link: cannot connect: {reason}");
+                    self.health.connect_failed(now_ns, &self.port, &reason);
                     return Ok(());
                 }
             }
         }
         match self.exchange(left_m_s, right_m_s) {
-            Ok(()) => self.failures = 0,
+            Ok(()) => self.health.cycle_ok(),
             Err(error) => {
-                self.failures += 1;
-                if error.is_hangup() || self.failures >= FAILURES_TO_LOSE {
+                if self.health.cycle_failed(&error) {
                     self.lose(&error, now_ns);
-                } else {
-                    tracing::debug!(fault = error.name(), "wheel link: {error}");
                 }
             }
         }
@@ -242,9 +224,7 @@ impl WheelBackend for RoboClawBackend {
     }
 
     fn measured(&mut self, each: &mut dyn FnMut(f64, f64, u64)) -> Result<(), StageError> {
-        if let Some((l, r, t)) = self.measurement.take() {
-            each(l, r, t);
-        }
+        self.health.take_measurement(each);
         Ok(())
     }
 
@@ -253,7 +233,7 @@ impl WheelBackend for RoboClawBackend {
     }
 
     fn fault(&self) -> Option<&'static str> {
-        self.fault
+        self.health.fault()
     }
 }
 
