@@ -534,16 +534,8 @@ mod tests {
 
     #[test]
     fn an_info_block_checks_each_line_and_reads_the_parameters() {
-        let parameters = Parameters {
-            model: "UST-10LX".into(),
-            range_min_mm: 20,
-            range_max_mm: 30_000,
-            steps_per_revolution: 1440,
-            first_step: 0,
-            last_step: 1080,
-            front_step: 540,
-            motor_rpm: 2400,
-        };
+        // A UST-10LX: 1440 steps at 2400 rpm, step 540 ahead.
+        let parameters = crate::emulator::hokuyo::HokuyoProfile::ust_10lx().parameters;
         let mut bytes = Vec::new();
         parameters.to_block().encode(&mut bytes);
         let lines: Vec<&[u8]> = bytes
