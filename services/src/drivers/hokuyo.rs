@@ -285,11 +285,6 @@ impl HokuyoDevice {
         &self.report
     }
 
-    /// The connection's descriptor.
-    pub fn fd(&self) -> std::os::fd::BorrowedFd<'_> {
-        self.link.fd()
-    }
-
     /// Checksum errors, malformed frames and skipped bytes so far.
     pub fn decoder_stats(&self) -> DecoderStats {
         self.decoder.stats()
@@ -307,15 +302,6 @@ impl HokuyoDevice {
         }
     }
 
-    /// Stops the stream and the laser (QT), as far as the sensor still
-    /// listens.
-    pub fn stop(&mut self) {
-        let mut out = [0u8; 16];
-        let _ = self
-            .link
-            .write_all(Command::Qt.encode(&mut out), soon(50_000_000));
-    }
-
     /// The address or port.
     pub fn device(&self) -> &str {
         &self.device
@@ -331,12 +317,12 @@ impl SessionDevice for HokuyoDevice {
         &mut self.link
     }
 
-    fn name(&self) -> &str {
-        &self.device
-    }
-
+    /// Stops the stream and the laser (QT).
     fn stop(&mut self) {
-        HokuyoDevice::stop(self);
+        let mut out = [0u8; 16];
+        let _ = self
+            .link
+            .write_all(Command::Qt.encode(&mut out), soon(50_000_000));
     }
 }
 
@@ -418,6 +404,7 @@ impl HokuyoDriver {
         let device = HokuyoDevice::connect(&transport, command)?;
         let masks = BeamMasks::new(&config.masks);
         let excluded = attached(&device, &masks, "Hokuyo connected");
+        let name = transport.name();
         Ok(Self {
             transport,
             command,
@@ -426,6 +413,7 @@ impl HokuyoDriver {
             excluded,
             session: DeviceSession::new(
                 "Hokuyo",
+                name,
                 device,
                 READ_LEN,
                 FIRST_SCAN_TIMEOUT_NS,
@@ -656,29 +644,13 @@ pub fn probe(
     let mut stamps: Vec<u32> = Vec::new();
     let mut summary = None;
     while summary.is_none() || stamps.len() < PROBE_FRAMES {
-        let now = monotonic_ns();
-        let n = match device.link.read_available(&mut buf) {
-            Ok(0) if now >= deadline => {
-                return Err(HokuyoError::Link {
-                    device: device.device.clone(),
-                    reason: LinkError::Timeout {
-                        what: "five frames of scan data",
-                        timeout_ms,
-                    },
-                });
-            }
-            Ok(0) => {
-                std::thread::sleep(std::time::Duration::from_millis(2));
-                continue;
-            }
-            Ok(n) => n,
-            Err(reason) => {
-                return Err(HokuyoError::Link {
-                    device: device.device.clone(),
-                    reason,
-                });
-            }
-        };
+        let n = device
+            .link
+            .read_within(&mut buf, deadline, "five frames of scan data", timeout_ms)
+            .map_err(|reason| HokuyoError::Link {
+                device: device.device.clone(),
+                reason,
+            })?;
         let mut refused = None;
         device.decoder.push(&buf[..n], |event| match event {
             StreamEvent::Scan(frame) => {

@@ -135,6 +135,26 @@ impl Link {
         }
     }
 
+    /// Reads what has arrived into `buf`, polling every 2 ms for at least
+    /// one byte until `deadline_ns`; past it, a [`LinkError::Timeout`]
+    /// naming `what` and the whole wait, `timeout_ms`.
+    pub fn read_within(
+        &mut self,
+        buf: &mut [u8],
+        deadline_ns: u64,
+        what: &'static str,
+        timeout_ms: u64,
+    ) -> Result<usize, LinkError> {
+        loop {
+            let now = monotonic_ns();
+            match self.read_available(buf)? {
+                0 if now >= deadline_ns => return Err(LinkError::Timeout { what, timeout_ms }),
+                0 => std::thread::sleep(std::time::Duration::from_millis(2)),
+                n => return Ok(n),
+            }
+        }
+    }
+
     /// Writes all of `bytes`, waiting for room at most until `deadline_ns`.
     pub fn write_all(&mut self, bytes: &[u8], deadline_ns: u64) -> Result<(), LinkError> {
         let mut written = 0;

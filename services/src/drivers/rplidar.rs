@@ -133,6 +133,36 @@ pub struct RplidarDevice {
     baud: u32,
 }
 
+impl SessionDevice for RplidarDevice {
+    fn link(&self) -> &Link {
+        &self.link
+    }
+
+    fn link_mut(&mut self) -> &mut Link {
+        &mut self.link
+    }
+
+    /// Stops the scan and the motor.
+    fn stop(&mut self) {
+        let mut request = [0u8; MAX_REQUEST_LEN];
+        let deadline = monotonic_ns() + 50_000_000;
+        let _ = self
+            .link
+            .write_all(Command::Stop.encode(&mut request), deadline);
+        match self.report.info.family().motor() {
+            MotorControl::Pwm => {
+                let _ = self
+                    .link
+                    .write_all(Command::SetMotorPwm(0).encode(&mut request), deadline);
+            }
+            MotorControl::Dtr => {
+                let _ = self.link.set_dtr(true);
+            }
+            MotorControl::Automatic => {}
+        }
+    }
+}
+
 impl RplidarDevice {
     /// Opens `port`, runs the handshake and starts the scan of `mode`.
     pub fn connect(port: &Path, baud: u32, mode: RplidarScanMode) -> Result<Self, RplidarError> {
@@ -256,11 +286,6 @@ impl RplidarDevice {
         &self.report
     }
 
-    /// The port's descriptor.
-    pub fn fd(&self) -> std::os::fd::BorrowedFd<'_> {
-        self.link.fd()
-    }
-
     /// Checksum errors and skipped bytes so far.
     pub fn decoder_stats(&self) -> lidar_drivers::rplidar::DecoderStats {
         self.decoder.stats()
@@ -270,49 +295,6 @@ impl RplidarDevice {
     fn unit_transfer_ns(&self) -> u64 {
         let bits = self.decoder.format().unit_len() as u64 * 10;
         bits * 1_000_000_000 / u64::from(self.baud.max(1))
-    }
-
-    /// Stops the scan and the motor, as far as the sensor still listens.
-    pub fn stop(&mut self) {
-        let mut request = [0u8; MAX_REQUEST_LEN];
-        let deadline = monotonic_ns() + 50_000_000;
-        let _ = self
-            .link
-            .write_all(Command::Stop.encode(&mut request), deadline);
-        match self.report.info.family().motor() {
-            MotorControl::Pwm => {
-                let _ = self
-                    .link
-                    .write_all(Command::SetMotorPwm(0).encode(&mut request), deadline);
-            }
-            MotorControl::Dtr => {
-                let _ = self.link.set_dtr(true);
-            }
-            MotorControl::Automatic => {}
-        }
-    }
-
-    /// The port's name.
-    pub fn port(&self) -> &str {
-        &self.port
-    }
-}
-
-impl SessionDevice for RplidarDevice {
-    fn link(&self) -> &Link {
-        &self.link
-    }
-
-    fn link_mut(&mut self) -> &mut Link {
-        &mut self.link
-    }
-
-    fn name(&self) -> &str {
-        &self.port
-    }
-
-    fn stop(&mut self) {
-        RplidarDevice::stop(self);
     }
 }
 
@@ -396,6 +378,7 @@ impl RplidarDriver {
             grid.increment_rad(),
             BEAMS,
         );
+        let name = port.display().to_string();
         Ok(Self {
             port,
             baud: config.baud,
@@ -404,6 +387,7 @@ impl RplidarDriver {
             excluded,
             session: DeviceSession::new(
                 "RPLIDAR",
+                name,
                 device,
                 READ_LEN,
                 FIRST_SCAN_TIMEOUT_NS,
@@ -606,29 +590,18 @@ pub fn probe(
     let mut boundaries: Vec<u64> = Vec::new();
     let mut summary = None;
     while summary.is_none() {
-        let now = monotonic_ns();
-        let n = match device.link.read_available(&mut buf) {
-            Ok(0) if now >= deadline => {
-                return Err(RplidarError::Link {
-                    port: device.port.clone(),
-                    reason: LinkError::Timeout {
-                        what: "a whole revolution of scan data",
-                        timeout_ms,
-                    },
-                });
-            }
-            Ok(0) => {
-                std::thread::sleep(std::time::Duration::from_millis(2));
-                continue;
-            }
-            Ok(n) => n,
-            Err(reason) => {
-                return Err(RplidarError::Link {
-                    port: device.port.clone(),
-                    reason,
-                });
-            }
-        };
+        let n = device
+            .link
+            .read_within(
+                &mut buf,
+                deadline,
+                "a whole revolution of scan data",
+                timeout_ms,
+            )
+            .map_err(|reason| RplidarError::Link {
+                port: device.port.clone(),
+                reason,
+            })?;
         let mut completed = false;
         device.decoder.push(&buf[..n], |s| {
             completed |= grid.push(s.angle_deg, s.distance_mm, s.start);

@@ -21,8 +21,6 @@ pub trait SessionDevice {
     fn link(&self) -> &Link;
     /// The byte stream to the sensor, to read from.
     fn link_mut(&mut self) -> &mut Link;
-    /// The port or address, for messages.
-    fn name(&self) -> &str;
     /// Stops the sensor's stream, as far as it still listens.
     fn stop(&mut self);
 }
@@ -90,6 +88,8 @@ pub struct Arrived<'a, D> {
 pub struct DeviceSession<D: SessionDevice> {
     /// The sensor's name in messages ("RPLIDAR", "Hokuyo").
     label: &'static str,
+    /// The port or address.
+    name: String,
     device: Option<D>,
     buf: Box<[u8]>,
     first_scan_timeout_ns: u64,
@@ -102,12 +102,13 @@ pub struct DeviceSession<D: SessionDevice> {
 }
 
 impl<D: SessionDevice> DeviceSession<D> {
-    /// A session on the connected `device`, reading `buf_len` bytes at a
-    /// time: `first_scan_timeout_ns` is the wait for the first scan after
-    /// a connect, `stall_scans` the scan periods without a scan that count
-    /// as a stall afterwards.
+    /// A session on the connected `device` at `name` (its port or
+    /// address), reading `buf_len` bytes at a time: `first_scan_timeout_ns`
+    /// is the wait for the first scan after a connect, `stall_scans` the
+    /// scan periods without a scan that count as a stall afterwards.
     pub fn new(
         label: &'static str,
+        name: String,
         device: D,
         buf_len: usize,
         first_scan_timeout_ns: u64,
@@ -116,6 +117,7 @@ impl<D: SessionDevice> DeviceSession<D> {
         let now = monotonic_ns();
         Self {
             label,
+            name,
             device: Some(device),
             buf: vec![0; buf_len].into_boxed_slice(),
             first_scan_timeout_ns,
@@ -196,7 +198,7 @@ impl<D: SessionDevice> DeviceSession<D> {
         let silent_ns = now_ns.saturating_sub(since);
         if silent_ns > limit_ns {
             tracing::warn!(
-                device = self.device.as_ref().map_or("", |d| d.name()),
+                device = %self.name,
                 silent_ms = silent_ns / 1_000_000,
                 "{} stalled: no scan; reconnecting",
                 self.label
@@ -226,7 +228,7 @@ impl<D: SessionDevice> DeviceSession<D> {
             }),
             Err(e) => {
                 tracing::warn!(
-                    device = self.device.as_ref().map_or("", |d| d.name()),
+                    device = %self.name,
                     "{} lost: {e}; reconnecting",
                     self.label
                 );
