@@ -184,15 +184,16 @@ impl Bus {
         format!("{}/{topic_name}", self.prefix)
     }
 
-    fn services<T: Message>(
-        &self,
-        topic_name: &str,
-    ) -> Result<(PortFactoryPubSub<T>, PortFactoryEvent), BusError> {
+    fn services<T: Message>(&self, topic_name: &str) -> Result<TopicServices<T>, BusError> {
         let full = self.service_name(topic_name);
         let name = ServiceName::new(&full).map_err(|e| BusError::Name {
             name: full.clone(),
             reason: format!("{e:?}"),
         })?;
+        let service_error = |e: &dyn std::fmt::Debug| BusError::Service {
+            topic: full.clone(),
+            reason: format!("{e:?}"),
+        };
         let q = qos(topic_name);
         let data = self
             .node
@@ -206,10 +207,7 @@ impl Bus {
             .max_subscribers(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
             .open_or_create()
-            .map_err(|e| BusError::Service {
-                topic: full.clone(),
-                reason: format!("{e:?}"),
-            })?;
+            .map_err(|e| service_error(&e))?;
         let events = self
             .node
             .service_builder(&name)
@@ -218,67 +216,75 @@ impl Bus {
             .max_listeners(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
             .open_or_create()
-            .map_err(|e| BusError::Service {
-                topic: full.clone(),
-                reason: format!("{e:?}"),
-            })?;
-        Ok((data, events))
+            .map_err(|e| service_error(&e))?;
+        Ok(TopicServices { data, events, full })
     }
 
     /// A publisher on `topic_name` with its notifier.
     pub fn publisher<T: Message>(&self, topic_name: &str) -> Result<TopicPublisher<T>, BusError> {
-        let (data, events) = self.services::<T>(topic_name)?;
-        let full = self.service_name(topic_name);
-        let port_error = |port, e: String| BusError::Port {
-            port,
-            topic: full.clone(),
-            reason: e,
-        };
-        let publisher = data
+        let services = self.services::<T>(topic_name)?;
+        let publisher = services
+            .data
             .publisher_builder()
             .max_loaned_samples(2)
             .create()
-            .map_err(|e| port_error("publisher", format!("{e:?}")))?;
-        let notifier = events
+            .map_err(|e| services.port_error("publisher", &e))?;
+        let notifier = services
+            .events
             .notifier_builder()
             .create()
-            .map_err(|e| port_error("notifier", format!("{e:?}")))?;
+            .map_err(|e| services.port_error("notifier", &e))?;
         Ok(TopicPublisher {
             publisher,
             notifier,
-            service: data,
+            service: services.data,
             seq: 0,
-            topic: full,
+            topic: services.full,
         })
     }
 
     /// A subscriber on `topic_name` with its listener.
     pub fn subscriber<T: Message>(&self, topic_name: &str) -> Result<TopicSubscriber<T>, BusError> {
-        let (data, events) = self.services::<T>(topic_name)?;
-        let full = self.service_name(topic_name);
-        let port_error = |port, e: String| BusError::Port {
-            port,
-            topic: full.clone(),
-            reason: e,
-        };
-        let subscriber = data
+        let services = self.services::<T>(topic_name)?;
+        let subscriber = services
+            .data
             .subscriber_builder()
             .buffer_size(qos(topic_name).buffer)
             .create()
-            .map_err(|e| port_error("subscriber", format!("{e:?}")))?;
-        let listener = events
+            .map_err(|e| services.port_error("subscriber", &e))?;
+        let listener = services
+            .events
             .listener_builder()
             .create()
-            .map_err(|e| port_error("listener", format!("{e:?}")))?;
+            .map_err(|e| services.port_error("listener", &e))?;
         Ok(TopicSubscriber {
             subscriber,
             listener,
             connected_ns: monotonic_ns(),
             last_seq: None,
             gaps: 0,
-            topic: full,
+            topic: services.full,
             _message: PhantomData,
         })
+    }
+}
+
+/// A topic's two iceoryx2 services (its samples and its events) and its
+/// full name.
+struct TopicServices<T: Message> {
+    data: PortFactoryPubSub<T>,
+    events: PortFactoryEvent,
+    full: String,
+}
+
+impl<T: Message> TopicServices<T> {
+    /// The error of a `port` on the topic that could not be made.
+    fn port_error(&self, port: &'static str, e: &dyn std::fmt::Debug) -> BusError {
+        BusError::Port {
+            port,
+            topic: self.full.clone(),
+            reason: format!("{e:?}"),
+        }
     }
 }
 
