@@ -76,6 +76,12 @@ pub trait ReplyName: std::error::Error + 'static {
     fn name(&self) -> &'static str;
 }
 
+impl<R: ReplyName> From<R> for LinkError<R> {
+    fn from(error: R) -> Self {
+        LinkError::Reply(error)
+    }
+}
+
 impl<R: ReplyName> From<SerialError> for LinkError<R> {
     fn from(error: SerialError) -> Self {
         match error {

@@ -29,12 +29,6 @@ impl ReplyName for ReplyError {
     }
 }
 
-impl From<ReplyError> for LinkError {
-    fn from(error: ReplyError) -> Self {
-        LinkError::Reply(error)
-    }
-}
-
 /// What a link has seen since it was opened.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct LinkCounters {

@@ -23,12 +23,6 @@ impl ReplyName for ReplyError {
     }
 }
 
-impl From<ReplyError> for LinkError {
-    fn from(error: ReplyError) -> Self {
-        LinkError::Reply(error)
-    }
-}
-
 /// Errors seen on a link since it was opened.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct LinkCounters {
