@@ -10,10 +10,7 @@ use nix::errno::Errno;
 use nix::fcntl::{OFlag, open};
 use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
 use nix::sys::stat::Mode;
-use nix::sys::termios::{
-    BaudRate, ControlFlags, FlushArg, SetArg, SpecialCharacterIndices, cfmakeraw, cfsetspeed,
-    tcflush, tcgetattr, tcsetattr,
-};
+use nix::sys::termios::{BaudRate, FlushArg, tcflush};
 
 /// Why the serial port failed.
 #[derive(Debug, thiserror::Error)]
@@ -111,7 +108,8 @@ impl<R: ReplyName> LinkError<R> {
     }
 }
 
-/// The termios speed of `baud`.
+/// The termios speed of `baud`: the rates a wheel backend's port is
+/// opened at.
 pub fn baud_rate(baud: u32) -> Option<BaudRate> {
     Some(match baud {
         2400 => BaudRate::B2400,
@@ -127,25 +125,7 @@ pub fn baud_rate(baud: u32) -> Option<BaudRate> {
     })
 }
 
-/// Now on the monotonic clock, ns.
-pub fn monotonic_ns() -> u64 {
-    nix::time::clock_gettime(nix::time::ClockId::CLOCK_MONOTONIC)
-        .map(|t| t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64)
-        .unwrap_or(0)
-}
-
-/// Puts the terminal `fd` in raw 8N1 mode at `baud`, reads returning at
-/// once (VMIN = VTIME = 0), the modem lines ignored.
-pub fn make_raw(fd: BorrowedFd<'_>, baud: BaudRate) -> Result<(), (&'static str, Errno)> {
-    let mut t = tcgetattr(fd).map_err(|e| ("tcgetattr", e))?;
-    cfmakeraw(&mut t);
-    cfsetspeed(&mut t, baud).map_err(|e| ("cfsetspeed", e))?;
-    t.control_flags |= ControlFlags::CLOCAL | ControlFlags::CREAD;
-    t.control_flags &= !(ControlFlags::CSTOPB | ControlFlags::CRTSCTS);
-    t.control_chars[SpecialCharacterIndices::VMIN as usize] = 0;
-    t.control_chars[SpecialCharacterIndices::VTIME as usize] = 0;
-    tcsetattr(fd, SetArg::TCSANOW, &t).map_err(|e| ("tcsetattr", e))
-}
+pub use serial_io::monotonic_ns;
 
 /// An open serial device.
 #[derive(Debug)]
@@ -157,7 +137,7 @@ impl SerialPort {
     /// Opens `path` (which may be a symbolic link to the device) at `baud`,
     /// raw, and discards whatever was waiting in its buffers.
     pub fn open(path: &Path, baud: u32) -> Result<Self, SerialError> {
-        let rate = baud_rate(baud).ok_or(SerialError::Baud(baud))?;
+        baud_rate(baud).ok_or(SerialError::Baud(baud))?;
         let fd = open(
             path,
             OFlag::O_RDWR | OFlag::O_NOCTTY | OFlag::O_NONBLOCK | OFlag::O_CLOEXEC,
@@ -167,10 +147,18 @@ impl SerialPort {
             path: path.display().to_string(),
             errno: source,
         })?;
-        make_raw(fd.as_fd(), rate).map_err(|(what, source)| SerialError::Configure {
+        let configure = |what, errno| SerialError::Configure {
             path: path.display().to_string(),
             what,
-            errno: source,
+            errno,
+        };
+        // Reads return at once (VMIN = VTIME = 0).
+        serial_io::tty::make_raw(fd.as_fd(), 0).map_err(|(what, errno)| configure(what, errno))?;
+        serial_io::tty::set_speed(fd.as_fd(), baud).map_err(|e| {
+            configure(
+                "the speed",
+                Errno::from_raw(e.raw_os_error().unwrap_or(nix::libc::EINVAL)),
+            )
         })?;
         let port = Self { fd };
         port.discard_input();

@@ -16,15 +16,15 @@
 pub mod hokuyo;
 pub mod rplidar;
 
-use std::fs::File;
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
-use std::os::fd::{AsFd, BorrowedFd, OwnedFd};
-use std::path::{Path, PathBuf};
+use std::os::fd::{AsFd, BorrowedFd};
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
+use serial_io::pty::PtyPair;
 
 /// Why an emulator could not run.
 #[derive(Debug, thiserror::Error)]
@@ -148,66 +148,36 @@ impl Scene for RoomScene {
     }
 }
 
-/// A pseudo-terminal pair: the emulator holds the master, the host opens
-/// the slave through a symlink at a path of the caller's choice. The
-/// emulator also keeps the slave open itself, so a host that closes and
-/// reopens the port finds the device still there; dropping the link is
-/// unplugging the device (the host's reads fail, the symlink goes).
+/// A pseudo-terminal pair ([`serial_io::pty::PtyPair`]): the emulator
+/// holds the master, the host opens the slave through a symlink at a path
+/// of the caller's choice. The emulator also keeps the slave open itself,
+/// so a host that closes and reopens the port finds the device still
+/// there; dropping the link is unplugging the device (the host's reads
+/// fail, the symlink goes).
 #[derive(Debug)]
 pub struct PtyLink {
-    master: File,
-    _slave: OwnedFd,
-    slave_path: PathBuf,
-    link: PathBuf,
+    pair: PtyPair,
 }
 
 impl PtyLink {
     /// Opens a pair in raw mode and points `link` at its slave (an
     /// existing symlink there is replaced).
     pub fn open(link: &Path) -> Result<Self, EmulatorError> {
-        let error = |source: std::io::Error| EmulatorError::Pty {
+        let pair = PtyPair::create(link).map_err(|e| EmulatorError::Pty {
             link: link.display().to_string(),
-            source,
-        };
-        let pty = nix::pty::openpty(None, None).map_err(|e| error(e.into()))?;
-        let mut termios = nix::sys::termios::tcgetattr(&pty.slave).map_err(|e| error(e.into()))?;
-        nix::sys::termios::cfmakeraw(&mut termios);
-        nix::sys::termios::tcsetattr(&pty.slave, nix::sys::termios::SetArg::TCSANOW, &termios)
-            .map_err(|e| error(e.into()))?;
-        let slave_path = std::fs::read_link(format!("/proc/self/fd/{}", {
-            use std::os::fd::AsRawFd;
-            pty.slave.as_raw_fd()
-        }))
-        .map_err(error)?;
-        set_nonblocking(&pty.master).map_err(error)?;
-        if std::fs::symlink_metadata(link).is_ok_and(|m| m.file_type().is_symlink()) {
-            std::fs::remove_file(link).map_err(error)?;
-        }
-        std::os::unix::fs::symlink(&slave_path, link).map_err(error)?;
-        Ok(Self {
-            master: File::from(pty.master),
-            _slave: pty.slave,
-            slave_path,
-            link: link.to_path_buf(),
-        })
+            source: std::io::Error::new(e.source.kind(), e),
+        })?;
+        Ok(Self { pair })
     }
 
     /// The slave's own path (`/dev/pts/N`).
     pub fn slave_path(&self) -> &Path {
-        &self.slave_path
+        self.pair.slave_path()
     }
 
     /// The symlink.
     pub fn link(&self) -> &Path {
-        &self.link
-    }
-}
-
-impl Drop for PtyLink {
-    fn drop(&mut self) {
-        if std::fs::read_link(&self.link).is_ok_and(|target| target == self.slave_path) {
-            let _ = std::fs::remove_file(&self.link);
-        }
+        self.pair.link()
     }
 }
 
@@ -221,11 +191,7 @@ pub fn set_nonblocking(fd: &impl AsFd) -> std::io::Result<()> {
 }
 
 /// The monotonic clock, ns (the clock the service set stamps with).
-pub fn monotonic_ns() -> u64 {
-    nix::time::clock_gettime(nix::time::ClockId::CLOCK_MONOTONIC)
-        .map(|t| t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64)
-        .unwrap_or(0)
-}
+pub use serial_io::monotonic_ns;
 
 /// What a read of the host's bytes gave.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -258,7 +224,7 @@ pub trait DeviceLink {
 
 impl DeviceLink for PtyLink {
     fn fd(&self) -> BorrowedFd<'_> {
-        self.master.as_fd()
+        self.pair.master()
     }
 
     fn has_host(&self) -> bool {
@@ -270,22 +236,22 @@ impl DeviceLink for PtyLink {
     }
 
     fn read(&mut self, buf: &mut [u8]) -> Result<HostRead, EmulatorError> {
-        match self.master.read(buf) {
+        match self.pair.read(buf) {
             Ok(n) if n > 0 => Ok(HostRead::Bytes(n)),
             Ok(_) => Ok(HostRead::Nothing),
-            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => Ok(HostRead::Nothing),
+            Err(nix::errno::Errno::EAGAIN | nix::errno::Errno::EINTR) => Ok(HostRead::Nothing),
             // EIO: no process has the slave open (we keep it, so rare).
-            Err(e) if e.raw_os_error() == Some(nix::libc::EIO) => Ok(HostRead::Nothing),
-            Err(e) => Err(e.into()),
+            Err(nix::errno::Errno::EIO) => Ok(HostRead::Nothing),
+            Err(e) => Err(std::io::Error::from(e).into()),
         }
     }
 
     fn write(&mut self, bytes: &[u8]) -> Result<usize, EmulatorError> {
-        match self.master.write(bytes) {
+        match self.pair.write(bytes) {
             Ok(n) => Ok(n),
-            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => Ok(0),
-            Err(e) if e.raw_os_error() == Some(nix::libc::EIO) => Ok(0),
-            Err(e) => Err(e.into()),
+            Err(nix::errno::Errno::EAGAIN | nix::errno::Errno::EINTR) => Ok(0),
+            Err(nix::errno::Errno::EIO) => Ok(0),
+            Err(e) => Err(std::io::Error::from(e).into()),
         }
     }
 

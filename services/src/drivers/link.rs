@@ -2,20 +2,18 @@
 //! or a pseudo-terminal in the tests) or a TCP socket, non-blocking, with
 //! bounded waits for the request/response exchanges at connection time.
 //!
-//! The tty is set up with `nix::sys::termios` (raw, 8N1, no flow control,
-//! reads return what is there) and its speed with the Linux `termios2`
-//! request, which takes any rate (the RPLIDAR S1's 256000 baud is not one
-//! of the POSIX `Bnnn` constants). The `serialport` crate would do the
-//! same but is MPL-licensed, outside the project's license policy.
+//! The tty is set up by `serial_io::tty` (raw, 8N1, no flow control, at
+//! any rate: the RPLIDAR S1's 256000 baud is not one of the POSIX `Bnnn`
+//! constants).
 
 use std::fs::File;
 use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::os::fd::{AsFd, AsRawFd, BorrowedFd};
+use std::os::fd::{AsFd, BorrowedFd};
 use std::path::Path;
 
 use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
-use nix::sys::termios::{self, ControlFlags, SetArg, SpecialCharacterIndices};
+use nix::sys::termios;
 
 use runtime::clock::monotonic_ns;
 
@@ -70,16 +68,10 @@ impl Link {
             .custom_flags(nix::libc::O_NOCTTY | nix::libc::O_NONBLOCK)
             .open(path)
             .map_err(error)?;
-        let mut t = termios::tcgetattr(&file).map_err(|e| error(e.into()))?;
-        termios::cfmakeraw(&mut t);
-        t.control_flags |= ControlFlags::CLOCAL | ControlFlags::CREAD;
-        t.control_flags &= !(ControlFlags::CSTOPB | ControlFlags::CRTSCTS);
         // VMIN 1: with O_NONBLOCK an empty tty reads as EAGAIN, so a read
         // of 0 bytes is the end of the stream (a hang-up), as on a socket.
-        t.control_chars[SpecialCharacterIndices::VMIN as usize] = 1;
-        t.control_chars[SpecialCharacterIndices::VTIME as usize] = 0;
-        termios::tcsetattr(&file, SetArg::TCSANOW, &t).map_err(|e| error(e.into()))?;
-        set_speed(&file, baud).map_err(error)?;
+        serial_io::tty::make_raw(file.as_fd(), 1).map_err(|(_, e)| error(e.into()))?;
+        serial_io::tty::set_speed(file.as_fd(), baud).map_err(error)?;
         let _ = termios::tcflush(&file, termios::FlushArg::TCIOFLUSH);
         Ok(Link::Serial(file))
     }
@@ -227,7 +219,7 @@ impl Link {
         let Link::Serial(file) = self else {
             return Err(std::io::Error::other("a TCP link has no DTR line"));
         };
-        modem_dtr(file, on)
+        serial_io::tty::set_dtr(file.as_fd(), on)
     }
 
     fn wait(
@@ -262,49 +254,4 @@ impl Link {
             Err(e) => Err(LinkError::Io(e.into())),
         }
     }
-}
-
-// The speed and the modem lines are set with ioctls that nix does not
-// wrap; libc's `ioctl` is unsafe by its signature.
-#[allow(unsafe_code)]
-fn set_speed(file: &File, baud: u32) -> std::io::Result<()> {
-    use nix::libc;
-    let fd = file.as_raw_fd();
-    let mut t = libc::termios2 {
-        c_iflag: 0,
-        c_oflag: 0,
-        c_cflag: 0,
-        c_lflag: 0,
-        c_line: 0,
-        c_cc: [0; 19],
-        c_ispeed: 0,
-        c_ospeed: 0,
-    };
-    // SAFETY: `fd` is an open descriptor owned by `file` for the call, and
-    // `t` is a valid, writable `termios2` that TCGETS2 fills.
-    if unsafe { libc::ioctl(fd, libc::TCGETS2, &mut t) } != 0 {
-        return Err(std::io::Error::last_os_error());
-    }
-    t.c_cflag &= !libc::CBAUD;
-    t.c_cflag |= libc::BOTHER;
-    t.c_ispeed = baud;
-    t.c_ospeed = baud;
-    // SAFETY: as above; TCSETS2 only reads `t`.
-    if unsafe { libc::ioctl(fd, libc::TCSETS2, &t) } != 0 {
-        return Err(std::io::Error::last_os_error());
-    }
-    Ok(())
-}
-
-#[allow(unsafe_code)]
-fn modem_dtr(file: &File, on: bool) -> std::io::Result<()> {
-    use nix::libc;
-    let bits: libc::c_int = libc::TIOCM_DTR;
-    let request = if on { libc::TIOCMBIS } else { libc::TIOCMBIC };
-    // SAFETY: `file` keeps the descriptor open for the call; the request
-    // reads one `c_int` through the pointer, which points at `bits`.
-    if unsafe { libc::ioctl(file.as_raw_fd(), request, &bits) } != 0 {
-        return Err(std::io::Error::last_os_error());
-    }
-    Ok(())
 }
