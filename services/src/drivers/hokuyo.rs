@@ -43,15 +43,13 @@ use lidar_drivers::hokuyo::{
 };
 
 use super::link::{Link, LinkError};
-use super::session::{Arrived, DeviceSession, SessionDevice, SessionTick};
-use super::{LidarDriver, ScanMeta, TickOutcome, mount_f32};
+use super::session::{Arrived, DeviceSession, Sensor, SessionDevice, SessionDriver};
+use super::{ScanMeta, TickOutcome, mount_f32};
 use crate::config::{LidarConfig, ScipCommand};
 use crate::stage::StageError;
 use runtime::clock::monotonic_ns;
 use runtime::ipc::TopicPublisher;
 
-/// Tick of the loop: how often a stall and a due reconnect are checked, ns.
-const TICK_NS: u64 = 10_000_000;
 /// How long a freshly connected sensor gets for its first scan, ns.
 const FIRST_SCAN_TIMEOUT_NS: u64 = 2_000_000_000;
 /// Bytes read at a time.
@@ -384,13 +382,17 @@ fn exchange(link: &mut Link, command: Command, what: &'static str) -> Result<Rep
 }
 
 /// The Hokuyo as a lidar driver.
-pub struct HokuyoDriver {
+pub type HokuyoDriver = SessionDriver<HokuyoSensor>;
+
+/// What the Hokuyo driver knows of its sensor beside the connection: where
+/// it is, the scan it streams, its mount and masks, the status it last
+/// reported.
+pub struct HokuyoSensor {
     transport: Transport,
     command: ScanCommand,
     mount: [f64; 3],
     masks: BeamMasks,
     excluded: Vec<bool>,
-    session: DeviceSession<HokuyoDevice>,
     status_reported: Option<Status>,
 }
 
@@ -404,33 +406,28 @@ impl HokuyoDriver {
         let device = HokuyoDevice::connect(&transport, command)?;
         let masks = BeamMasks::new(&config.masks);
         let excluded = attached(&device, &masks, "Hokuyo connected");
-        let name = transport.name();
-        Ok(Self {
+        let session = DeviceSession::new(
+            "Hokuyo",
+            transport.name(),
+            device,
+            READ_LEN,
+            FIRST_SCAN_TIMEOUT_NS,
+            stall_scans,
+        );
+        let sensor = HokuyoSensor {
             transport,
             command,
             mount: config.mount,
             masks,
             excluded,
-            session: DeviceSession::new(
-                "Hokuyo",
-                name,
-                device,
-                READ_LEN,
-                FIRST_SCAN_TIMEOUT_NS,
-                stall_scans,
-            ),
             status_reported: None,
-        })
-    }
-
-    /// Scans published.
-    pub fn scans(&self) -> u64 {
-        self.session.scans()
+        };
+        Ok(Self::from_parts(sensor, session))
     }
 
     /// The connected device's decoder counters (none while disconnected).
     pub fn decoder_stats(&self) -> Option<DecoderStats> {
-        self.session.device().map(HokuyoDevice::decoder_stats)
+        self.connected().map(HokuyoDevice::decoder_stats)
     }
 }
 
@@ -451,63 +448,46 @@ fn attached(device: &HokuyoDevice, masks: &BeamMasks, message: &'static str) -> 
     masks.beam_flags(r.angle_min_rad(), r.increment_rad(), r.request.steps())
 }
 
-impl LidarDriver for HokuyoDriver {
-    fn tick_period_ns(&self) -> u64 {
-        TICK_NS
+impl Sensor for HokuyoSensor {
+    type Device = HokuyoDevice;
+    type Error = HokuyoError;
+
+    fn connect(&self) -> Result<HokuyoDevice, HokuyoError> {
+        HokuyoDevice::connect(&self.transport, self.command)
     }
 
-    fn tick(
+    fn reconnected(&mut self, device: &HokuyoDevice) {
+        self.excluded = attached(device, &self.masks, "Hokuyo reconnected");
+        self.status_reported = None;
+    }
+
+    fn errors(device: &HokuyoDevice) -> u64 {
+        let stats = device.decoder_stats();
+        stats.checksum_errors + stats.malformed_frames
+    }
+
+    fn report_errors(&self, device: &HokuyoDevice) {
+        let stats = device.decoder_stats();
+        tracing::warn!(
+            device = %self.transport.name(),
+            checksum_errors = stats.checksum_errors,
+            malformed_frames = stats.malformed_frames,
+            "scan frames with errors dropped"
+        );
+    }
+
+    fn arrived(
         &mut self,
-        now_ns: u64,
-        _scans: &mut TopicPublisher<LaserScan>,
-    ) -> Result<TickOutcome, StageError> {
-        let mut outcome = TickOutcome::default();
-        let (transport, command) = (&self.transport, self.command);
-        match self.session.tick(now_ns, &mut outcome, || {
-            HokuyoDevice::connect(transport, command)
-        }) {
-            SessionTick::Waiting => {}
-            SessionTick::Reconnected(device) => {
-                self.excluded = attached(device, &self.masks, "Hokuyo reconnected");
-                self.status_reported = None;
-            }
-            SessionTick::Connected(device) => {
-                let stats = device.decoder_stats();
-                if self
-                    .session
-                    .new_errors(stats.checksum_errors + stats.malformed_frames)
-                {
-                    tracing::warn!(
-                        device = %self.transport.name(),
-                        checksum_errors = stats.checksum_errors,
-                        malformed_frames = stats.malformed_frames,
-                        "scan frames with errors dropped"
-                    );
-                }
-            }
-        }
-        Ok(outcome)
-    }
-
-    fn device(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
-        self.session.fd()
-    }
-
-    fn on_readable(
-        &mut self,
-        now_ns: u64,
+        arrived: Arrived<'_, HokuyoDevice>,
         scans: &mut TopicPublisher<LaserScan>,
-    ) -> Result<TickOutcome, StageError> {
-        let mut outcome = TickOutcome::default();
-        let Some(Arrived {
+        outcome: &mut TickOutcome,
+    ) -> Result<(), StageError> {
+        let Arrived {
             device,
             bytes,
             arrival_ns,
             scans: count,
-        }) = self.session.read(now_ns, &mut outcome)
-        else {
-            return Ok(outcome);
-        };
+        } = arrived;
         let stamp_ns = arrival_ns
             .saturating_sub(device.frame_transfer_ns())
             .saturating_sub(device.report.sweep_ns());
@@ -582,7 +562,7 @@ impl LidarDriver for HokuyoDriver {
             );
             self.status_reported = Some(status);
         }
-        Ok(outcome)
+        Ok(())
     }
 }
 

@@ -6,7 +6,9 @@
 //! fixed rate; a device-paced driver (rplidar, hokuyo) also hands the loop its
 //! device's descriptor ([`LidarDriver::device`]), and the loop calls
 //! [`LidarDriver::on_readable`] when bytes arrive, beside the ticks that
-//! watch for a stalled device and reconnect it.
+//! watch for a stalled device and reconnect it. Both device-paced drivers
+//! are a [`session::SessionDriver`]: the connection life written once, the
+//! sensor's protocol apart.
 
 pub mod hokuyo;
 pub mod link;

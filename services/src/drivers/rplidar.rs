@@ -33,8 +33,8 @@ use lidar_drivers::rplidar::{
 };
 
 use super::link::{Link, LinkError};
-use super::session::{Arrived, DeviceSession, SessionDevice, SessionTick};
-use super::{LidarDriver, ScanMeta, TickOutcome, mount_f32};
+use super::session::{Arrived, DeviceSession, Sensor, SessionDevice, SessionDriver};
+use super::{ScanMeta, TickOutcome, mount_f32};
 use crate::config::{LidarConfig, RplidarScanMode};
 use crate::stage::StageError;
 use runtime::clock::monotonic_ns;
@@ -44,8 +44,6 @@ use runtime::ipc::TopicPublisher;
 pub const BEAMS: usize = 360;
 /// Shortest range the RPLIDARs measure, m.
 pub const RANGE_MIN_M: f32 = 0.15;
-/// Tick of the loop: how often a stall and a due reconnect are checked, ns.
-const TICK_NS: u64 = 10_000_000;
 /// How long a freshly connected sensor gets for its first scan, ns.
 const FIRST_SCAN_TIMEOUT_NS: u64 = 3_000_000_000;
 /// Bytes read at a time.
@@ -344,13 +342,17 @@ fn start_motor(link: &mut Link, family: Family) -> Result<(), LinkError> {
 }
 
 /// The RPLIDAR as a lidar driver.
-pub struct RplidarDriver {
+pub type RplidarDriver = SessionDriver<RplidarSensor>;
+
+/// What the RPLIDAR driver knows of its sensor beside the connection: its
+/// port, rate and scan mode, its mount and masks, and the revolution being
+/// binned.
+pub struct RplidarSensor {
     port: PathBuf,
     baud: u32,
     mode: RplidarScanMode,
     mount: [f64; 3],
     excluded: Vec<bool>,
-    session: DeviceSession<RplidarDevice>,
     grid: RevolutionGrid,
 }
 
@@ -378,28 +380,82 @@ impl RplidarDriver {
             grid.increment_rad(),
             BEAMS,
         );
-        let name = port.display().to_string();
-        Ok(Self {
+        let session = DeviceSession::new(
+            "RPLIDAR",
+            port.display().to_string(),
+            device,
+            READ_LEN,
+            FIRST_SCAN_TIMEOUT_NS,
+            stall_scans,
+        );
+        let sensor = RplidarSensor {
             port,
             baud: config.baud,
             mode: config.scan_mode,
             mount: config.mount,
             excluded,
-            session: DeviceSession::new(
-                "RPLIDAR",
-                name,
-                device,
-                READ_LEN,
-                FIRST_SCAN_TIMEOUT_NS,
-                stall_scans,
-            ),
             grid,
-        })
+        };
+        Ok(Self::from_parts(sensor, session))
+    }
+}
+
+impl Sensor for RplidarSensor {
+    type Device = RplidarDevice;
+    type Error = RplidarError;
+
+    fn connect(&self) -> Result<RplidarDevice, RplidarError> {
+        RplidarDevice::connect(&self.port, self.baud, self.mode)
     }
 
-    /// Scans published.
-    pub fn scans(&self) -> u64 {
-        self.session.scans()
+    fn reconnected(&mut self, _device: &RplidarDevice) {
+        tracing::info!(port = %self.port.display(), "RPLIDAR reconnected");
+        // A revolution begun before the device was lost is dropped.
+        self.grid.reset();
+    }
+
+    fn errors(device: &RplidarDevice) -> u64 {
+        device.decoder_stats().checksum_errors
+    }
+
+    fn report_errors(&self, device: &RplidarDevice) {
+        tracing::warn!(
+            port = %self.port.display(),
+            checksum_errors = device.decoder_stats().checksum_errors,
+            "scan data with checksum errors dropped"
+        );
+    }
+
+    fn arrived(
+        &mut self,
+        arrived: Arrived<'_, RplidarDevice>,
+        scans: &mut TopicPublisher<LaserScan>,
+        outcome: &mut TickOutcome,
+    ) -> Result<(), StageError> {
+        let grid = &mut self.grid;
+        let mut completed = false;
+        let mut samples_after = 0u64;
+        arrived.device.decoder.push(arrived.bytes, |s| {
+            if grid.push(s.angle_deg, s.distance_mm, s.start) {
+                completed = true;
+                // The sample that began the next revolution.
+                samples_after = 1;
+            } else if completed {
+                samples_after += 1;
+            }
+        });
+        if completed {
+            publish(
+                arrived,
+                grid,
+                samples_after,
+                self.mount,
+                &self.excluded,
+                scans,
+                outcome,
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -463,81 +519,6 @@ fn publish(
     outcome.scan = Some((meta.seq, stamp_ns));
     outcome.truncated_beams += truncated;
     Ok(())
-}
-
-impl LidarDriver for RplidarDriver {
-    fn tick_period_ns(&self) -> u64 {
-        TICK_NS
-    }
-
-    fn tick(
-        &mut self,
-        now_ns: u64,
-        _scans: &mut TopicPublisher<LaserScan>,
-    ) -> Result<TickOutcome, StageError> {
-        let mut outcome = TickOutcome::default();
-        let (port, baud, mode) = (&self.port, self.baud, self.mode);
-        match self.session.tick(now_ns, &mut outcome, || {
-            RplidarDevice::connect(port, baud, mode)
-        }) {
-            SessionTick::Waiting => {}
-            SessionTick::Reconnected(_) => {
-                tracing::info!(port = %self.port.display(), "RPLIDAR reconnected");
-                // A revolution begun before the device was lost is dropped.
-                self.grid.reset();
-            }
-            SessionTick::Connected(device) => {
-                let errors = device.decoder_stats().checksum_errors;
-                if self.session.new_errors(errors) {
-                    tracing::warn!(
-                        port = %self.port.display(),
-                        checksum_errors = errors,
-                        "scan data with checksum errors dropped"
-                    );
-                }
-            }
-        }
-        Ok(outcome)
-    }
-
-    fn device(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
-        self.session.fd()
-    }
-
-    fn on_readable(
-        &mut self,
-        now_ns: u64,
-        scans: &mut TopicPublisher<LaserScan>,
-    ) -> Result<TickOutcome, StageError> {
-        let mut outcome = TickOutcome::default();
-        let Some(arrived) = self.session.read(now_ns, &mut outcome) else {
-            return Ok(outcome);
-        };
-        let grid = &mut self.grid;
-        let mut completed = false;
-        let mut samples_after = 0u64;
-        arrived.device.decoder.push(arrived.bytes, |s| {
-            if grid.push(s.angle_deg, s.distance_mm, s.start) {
-                completed = true;
-                // The sample that began the next revolution.
-                samples_after = 1;
-            } else if completed {
-                samples_after += 1;
-            }
-        });
-        if completed {
-            publish(
-                arrived,
-                grid,
-                samples_after,
-                self.mount,
-                &self.excluded,
-                scans,
-                &mut outcome,
-            )?;
-        }
-        Ok(outcome)
-    }
 }
 
 /// What `dodger lidar probe` prints.

@@ -3,14 +3,22 @@
 //! scan periods once scans come, a longer wait for the first scan), the
 //! read of what arrived (a failed read is the device lost), the close and
 //! the reconnect with bounded backoff (0.2 s doubling to 2 s), and the
-//! count and measured period of the scans published.
+//! count and measured period of the scans published. A [`SessionDriver`]
+//! is the lidar driver of a [`Sensor`] over its session.
 
 use std::os::fd::BorrowedFd;
 
-use super::TickOutcome;
-use super::link::Link;
-use runtime::clock::monotonic_ns;
+use ipc_types::LaserScan;
 
+use super::link::Link;
+use super::{LidarDriver, TickOutcome};
+use crate::stage::StageError;
+use runtime::clock::monotonic_ns;
+use runtime::ipc::TopicPublisher;
+
+/// Tick of a session driver's loop: how often a stall and a due reconnect
+/// are checked, ns.
+pub const TICK_NS: u64 = 10_000_000;
 /// Reconnect backoff bounds, ns.
 const BACKOFF_MIN_NS: u64 = 200_000_000;
 const BACKOFF_MAX_NS: u64 = 2_000_000_000;
@@ -67,7 +75,12 @@ pub enum SessionTick<'a, D> {
     /// The device was connected again at this tick.
     Reconnected(&'a D),
     /// The device is connected and not stalled.
-    Connected(&'a D),
+    Connected {
+        /// The device.
+        device: &'a D,
+        /// Whether its error count grew since it was last reported.
+        errors_grew: bool,
+    },
 }
 
 /// Bytes that arrived from the device.
@@ -148,22 +161,16 @@ impl<D: SessionDevice> DeviceSession<D> {
         self.scans.seq
     }
 
-    /// Whether the device's error count `errors` (checksum errors,
-    /// malformed frames) has grown since it was last reported; it counts as
-    /// reported from now on.
-    pub fn new_errors(&mut self, errors: u64) -> bool {
-        let grown = errors > self.errors_reported;
-        self.errors_reported = self.errors_reported.max(errors);
-        grown
-    }
-
     /// One tick at `now_ns`: without a device, reconnects with `connect`
-    /// when the backoff is over; with one, closes it when it stalled.
+    /// when the backoff is over; with one, closes it when it stalled, and
+    /// otherwise reads its error count with `errors` (checksum errors,
+    /// malformed frames) to say whether it grew.
     pub fn tick<E: std::fmt::Display>(
         &mut self,
         now_ns: u64,
         outcome: &mut TickOutcome,
         connect: impl FnOnce() -> Result<D, E>,
+        errors: impl FnOnce(&D) -> u64,
     ) -> SessionTick<'_, D> {
         if self.device.is_none() {
             if now_ns < self.reconnect_at_ns {
@@ -205,9 +212,15 @@ impl<D: SessionDevice> DeviceSession<D> {
             );
             self.disconnect(now_ns, outcome);
         }
-        match &self.device {
-            Some(device) => SessionTick::Connected(device),
-            None => SessionTick::Waiting,
+        let Some(device) = &self.device else {
+            return SessionTick::Waiting;
+        };
+        let count = errors(device);
+        let errors_grew = count > self.errors_reported;
+        self.errors_reported = self.errors_reported.max(count);
+        SessionTick::Connected {
+            device,
+            errors_grew,
         }
     }
 
@@ -254,6 +267,102 @@ impl<D: SessionDevice> DeviceSession<D> {
         self.scans.last_stamp_ns = None;
         self.reconnect_at_ns = now_ns + self.backoff_ns;
         outcome.device_changed = true;
+    }
+}
+
+/// A sensor as a [`SessionDriver`] runs it: how it connects, what it does
+/// when it is connected again, which errors it reports, and how the bytes
+/// that arrived become scans.
+pub trait Sensor {
+    /// The connected device.
+    type Device: SessionDevice;
+    /// Why a connect failed.
+    type Error: std::fmt::Display;
+    /// Connects to the device (again).
+    fn connect(&self) -> Result<Self::Device, Self::Error>;
+    /// The device was connected again.
+    fn reconnected(&mut self, device: &Self::Device);
+    /// The device's count of errors on the line so far.
+    fn errors(device: &Self::Device) -> u64;
+    /// Logs the device's errors (their count grew).
+    fn report_errors(&self, device: &Self::Device);
+    /// Decodes what arrived and publishes the scans it completes.
+    fn arrived(
+        &mut self,
+        arrived: Arrived<'_, Self::Device>,
+        scans: &mut TopicPublisher<LaserScan>,
+        outcome: &mut TickOutcome,
+    ) -> Result<(), StageError>;
+}
+
+/// The lidar driver of a sensor paced by its device's bytes: the sensor
+/// and its session.
+pub struct SessionDriver<S: Sensor> {
+    sensor: S,
+    session: DeviceSession<S::Device>,
+}
+
+impl<S: Sensor> SessionDriver<S> {
+    /// The driver of `sensor` over `session`.
+    pub fn from_parts(sensor: S, session: DeviceSession<S::Device>) -> Self {
+        Self { sensor, session }
+    }
+
+    /// Scans published.
+    pub fn scans(&self) -> u64 {
+        self.session.scans()
+    }
+
+    /// The connected device, if there is one.
+    pub fn connected(&self) -> Option<&S::Device> {
+        self.session.device()
+    }
+}
+
+impl<S: Sensor> LidarDriver for SessionDriver<S> {
+    fn tick_period_ns(&self) -> u64 {
+        TICK_NS
+    }
+
+    fn tick(
+        &mut self,
+        now_ns: u64,
+        _scans: &mut TopicPublisher<LaserScan>,
+    ) -> Result<TickOutcome, StageError> {
+        let mut outcome = TickOutcome::default();
+        let sensor = &self.sensor;
+        match self
+            .session
+            .tick(now_ns, &mut outcome, || sensor.connect(), S::errors)
+        {
+            SessionTick::Waiting => {}
+            SessionTick::Reconnected(device) => self.sensor.reconnected(device),
+            SessionTick::Connected {
+                device,
+                errors_grew,
+            } => {
+                if errors_grew {
+                    self.sensor.report_errors(device);
+                }
+            }
+        }
+        Ok(outcome)
+    }
+
+    fn device(&self) -> Option<BorrowedFd<'_>> {
+        self.session.fd()
+    }
+
+    fn on_readable(
+        &mut self,
+        now_ns: u64,
+        scans: &mut TopicPublisher<LaserScan>,
+    ) -> Result<TickOutcome, StageError> {
+        let mut outcome = TickOutcome::default();
+        if let Some(arrived) = self.session.read(now_ns, &mut outcome) {
+            self.sensor.arrived(arrived, scans, &mut outcome)?;
+        }
+        Ok(outcome)
     }
 }
 
