@@ -236,10 +236,13 @@ struct Streaming {
 
 fn streaming(name: &str) -> Streaming {
     let place = Place::new(name);
-    let bus = Bus::open(&place.prefix, "test").unwrap();
-    let mut scans = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
+    let bus = Bus::open(&place.prefix, "test").expect("the bus opens");
+    let mut scans = bus
+        .publisher::<LaserScan>(topic::SCAN)
+        .expect("a publisher");
     let (device, address) = tcp_emulator(HokuyoProfile::ust_10lx());
-    let mut driver = HokuyoDriver::new(&tcp_config(&address, ScipCommand::Md), 3.0).unwrap();
+    let mut driver = HokuyoDriver::new(&tcp_config(&address, ScipCommand::Md), 3.0)
+        .expect("the driver connects");
     let before = drive(&mut driver, &mut scans, 3_000_000_000, |n| n >= 10);
     assert!(before >= 10, "scans before: {before}");
     Streaming {

@@ -129,7 +129,9 @@ fn an_unplugged_board_is_a_hangup_and_a_board_plugged_in_again_is_reconnected<E:
     // While nothing is there, each attempt fails at once (no device) and
     // the fault stays.
     for _ in 0..20 {
-        backend.apply(0.3, -0.3, monotonic_ns()).unwrap();
+        backend
+            .apply(0.3, -0.3, monotonic_ns())
+            .expect("the backend handles its faults");
     }
     assert!(backend.fault().is_some());
     let board = Board::<E>::start(&link);
