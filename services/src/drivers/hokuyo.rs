@@ -43,19 +43,17 @@ use lidar_drivers::hokuyo::{
 };
 
 use super::link::{Link, LinkError};
-use super::{LidarDriver, TickOutcome};
+use super::session::{Arrived, DeviceSession, Sensor, SessionDevice, SessionDriver};
+use super::{ScanMeta, TickOutcome, mount_f32};
 use crate::config::{LidarConfig, ScipCommand};
 use crate::stage::StageError;
 use runtime::clock::monotonic_ns;
 use runtime::ipc::TopicPublisher;
 
-/// Tick of the loop: how often a stall and a due reconnect are checked, ns.
-const TICK_NS: u64 = 10_000_000;
 /// How long a freshly connected sensor gets for its first scan, ns.
 const FIRST_SCAN_TIMEOUT_NS: u64 = 2_000_000_000;
-/// Reconnect backoff bounds, ns.
-const BACKOFF_MIN_NS: u64 = 200_000_000;
-const BACKOFF_MAX_NS: u64 = 2_000_000_000;
+/// Bytes read at a time.
+const READ_LEN: usize = 8192;
 /// Wait for one answer of the handshake (and for a TCP connection), ns.
 const ANSWER_TIMEOUT_NS: u64 = 500_000_000;
 /// Longest reply line read in the handshake, bytes.
@@ -285,11 +283,6 @@ impl HokuyoDevice {
         &self.report
     }
 
-    /// The connection's descriptor.
-    pub fn fd(&self) -> std::os::fd::BorrowedFd<'_> {
-        self.link.fd()
-    }
-
     /// Checksum errors, malformed frames and skipped bytes so far.
     pub fn decoder_stats(&self) -> DecoderStats {
         self.decoder.stats()
@@ -307,18 +300,27 @@ impl HokuyoDevice {
         }
     }
 
-    /// Stops the stream and the laser (QT), as far as the sensor still
-    /// listens.
-    pub fn stop(&mut self) {
+    /// The address or port.
+    pub fn device(&self) -> &str {
+        &self.device
+    }
+}
+
+impl SessionDevice for HokuyoDevice {
+    fn link(&self) -> &Link {
+        &self.link
+    }
+
+    fn link_mut(&mut self) -> &mut Link {
+        &mut self.link
+    }
+
+    /// Stops the stream and the laser (QT).
+    fn stop(&mut self) {
         let mut out = [0u8; 16];
         let _ = self
             .link
             .write_all(Command::Qt.encode(&mut out), soon(50_000_000));
-    }
-
-    /// The address or port.
-    pub fn device(&self) -> &str {
-        &self.device
     }
 }
 
@@ -380,23 +382,17 @@ fn exchange(link: &mut Link, command: Command, what: &'static str) -> Result<Rep
 }
 
 /// The Hokuyo as a lidar driver.
-pub struct HokuyoDriver {
+pub type HokuyoDriver = SessionDriver<HokuyoSensor>;
+
+/// What the Hokuyo driver knows of its sensor beside the connection: where
+/// it is, the scan it streams, its mount and masks, the status it last
+/// reported.
+pub struct HokuyoSensor {
     transport: Transport,
     command: ScanCommand,
     mount: [f64; 3],
     masks: BeamMasks,
     excluded: Vec<bool>,
-    device: Option<HokuyoDevice>,
-    buf: Box<[u8; 8192]>,
-    connected_ns: u64,
-    last_scan_ns: u64,
-    last_stamp_ns: Option<u64>,
-    period_ns: Option<u64>,
-    stall_scans: f64,
-    reconnect_at_ns: u64,
-    backoff_ns: u64,
-    seq: u64,
-    errors_reported: u64,
     status_reported: Option<Status>,
 }
 
@@ -409,159 +405,89 @@ impl HokuyoDriver {
         let command = scan_command(config.scip_command);
         let device = HokuyoDevice::connect(&transport, command)?;
         let masks = BeamMasks::new(&config.masks);
-        let now = monotonic_ns();
-        let mut driver = Self {
+        let excluded = attached(&device, &masks, "Hokuyo connected");
+        let session = DeviceSession::new(
+            "Hokuyo",
+            transport.name(),
+            device,
+            READ_LEN,
+            FIRST_SCAN_TIMEOUT_NS,
+            stall_scans,
+        );
+        let sensor = HokuyoSensor {
             transport,
             command,
             mount: config.mount,
             masks,
-            excluded: Vec::new(),
-            device: None,
-            buf: Box::new([0; 8192]),
-            connected_ns: now,
-            last_scan_ns: now,
-            last_stamp_ns: None,
-            period_ns: None,
-            stall_scans,
-            reconnect_at_ns: 0,
-            backoff_ns: BACKOFF_MIN_NS,
-            seq: 0,
-            errors_reported: 0,
+            excluded,
             status_reported: None,
         };
-        driver.attach(device, "Hokuyo connected");
-        Ok(driver)
-    }
-
-    /// Scans published.
-    pub fn scans(&self) -> u64 {
-        self.seq
+        Ok(Self::from_parts(sensor, session))
     }
 
     /// The connected device's decoder counters (none while disconnected).
     pub fn decoder_stats(&self) -> Option<DecoderStats> {
-        self.device.as_ref().map(HokuyoDevice::decoder_stats)
-    }
-
-    /// Takes a connected device: logs what it is and sizes the masks to
-    /// its beams (a reconnect may find another model).
-    fn attach(&mut self, device: HokuyoDevice, message: &'static str) {
-        let r = device.report();
-        tracing::info!(
-            device = device.device(),
-            product = %r.version_of("PROD"),
-            firmware = %r.version_of("FIRM"),
-            serial = %r.version_of("SERI"),
-            status = %r.status(),
-            beams = r.request.steps(),
-            rpm = r.parameters.motor_rpm,
-            "{message}"
-        );
-        self.excluded =
-            self.masks
-                .beam_flags(r.angle_min_rad(), r.increment_rad(), r.request.steps());
-        let now = monotonic_ns();
-        self.connected_ns = now;
-        self.last_scan_ns = now;
-        self.last_stamp_ns = None;
-        self.errors_reported = 0;
-        self.status_reported = None;
-        self.device = Some(device);
-    }
-
-    fn disconnect(&mut self, now_ns: u64, outcome: &mut TickOutcome) {
-        if let Some(mut device) = self.device.take() {
-            device.stop();
-        }
-        self.reconnect_at_ns = now_ns + self.backoff_ns;
-        outcome.device_changed = true;
-    }
-
-    fn try_reconnect(&mut self, now_ns: u64, outcome: &mut TickOutcome) {
-        match HokuyoDevice::connect(&self.transport, self.command) {
-            Ok(device) => {
-                self.attach(device, "Hokuyo reconnected");
-                self.backoff_ns = BACKOFF_MIN_NS;
-                outcome.device_changed = true;
-            }
-            Err(e) => {
-                tracing::warn!(
-                    retry_in_ms = self.backoff_ns / 1_000_000,
-                    "reconnect failed: {e}"
-                );
-                self.reconnect_at_ns = now_ns + self.backoff_ns;
-                self.backoff_ns = (self.backoff_ns * 2).min(BACKOFF_MAX_NS);
-            }
-        }
+        self.connected().map(HokuyoDevice::decoder_stats)
     }
 }
 
-impl LidarDriver for HokuyoDriver {
-    fn tick_period_ns(&self) -> u64 {
-        TICK_NS
+/// A device just connected: logs what it is and gives the beams its masks
+/// exclude (a reconnect may find another model).
+fn attached(device: &HokuyoDevice, masks: &BeamMasks, message: &'static str) -> Vec<bool> {
+    let r = device.report();
+    tracing::info!(
+        device = device.device(),
+        product = %r.version_of("PROD"),
+        firmware = %r.version_of("FIRM"),
+        serial = %r.version_of("SERI"),
+        status = %r.status(),
+        beams = r.request.steps(),
+        rpm = r.parameters.motor_rpm,
+        "{message}"
+    );
+    masks.beam_flags(r.angle_min_rad(), r.increment_rad(), r.request.steps())
+}
+
+impl Sensor for HokuyoSensor {
+    type Device = HokuyoDevice;
+    type Error = HokuyoError;
+
+    fn connect(&self) -> Result<HokuyoDevice, HokuyoError> {
+        HokuyoDevice::connect(&self.transport, self.command)
     }
 
-    fn tick(
-        &mut self,
-        now_ns: u64,
-        _scans: &mut TopicPublisher<LaserScan>,
-    ) -> Result<TickOutcome, StageError> {
-        let mut outcome = TickOutcome::default();
-        let Some(device) = &self.device else {
-            if now_ns >= self.reconnect_at_ns {
-                self.try_reconnect(now_ns, &mut outcome);
-            }
-            return Ok(outcome);
-        };
+    fn reconnected(&mut self, device: &HokuyoDevice) {
+        self.excluded = attached(device, &self.masks, "Hokuyo reconnected");
+        self.status_reported = None;
+    }
+
+    fn errors(device: &HokuyoDevice) -> u64 {
         let stats = device.decoder_stats();
-        let errors = stats.checksum_errors + stats.malformed_frames;
-        if errors > self.errors_reported {
-            tracing::warn!(
-                device = device.device(),
-                checksum_errors = stats.checksum_errors,
-                malformed_frames = stats.malformed_frames,
-                "scan frames with errors dropped"
-            );
-            self.errors_reported = errors;
-        }
-        let limit_ns = match self.period_ns {
-            Some(p) if self.seq > 0 => (p as f64 * self.stall_scans) as u64,
-            _ => FIRST_SCAN_TIMEOUT_NS,
-        };
-        let since = self.last_scan_ns.max(self.connected_ns);
-        if now_ns.saturating_sub(since) > limit_ns {
-            tracing::warn!(
-                device = device.device(),
-                silent_ms = now_ns.saturating_sub(since) / 1_000_000,
-                "Hokuyo stalled: no scan; reconnecting"
-            );
-            self.disconnect(now_ns, &mut outcome);
-        }
-        Ok(outcome)
+        stats.checksum_errors + stats.malformed_frames
     }
 
-    fn device(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
-        self.device.as_ref().map(HokuyoDevice::fd)
+    fn report_errors(&self, device: &HokuyoDevice) {
+        let stats = device.decoder_stats();
+        tracing::warn!(
+            device = %self.transport.name(),
+            checksum_errors = stats.checksum_errors,
+            malformed_frames = stats.malformed_frames,
+            "scan frames with errors dropped"
+        );
     }
 
-    fn on_readable(
+    fn arrived(
         &mut self,
-        now_ns: u64,
+        arrived: Arrived<'_, HokuyoDevice>,
         scans: &mut TopicPublisher<LaserScan>,
-    ) -> Result<TickOutcome, StageError> {
-        let mut outcome = TickOutcome::default();
-        let Some(device) = self.device.as_mut() else {
-            return Ok(outcome);
-        };
-        let n = match device.link.read_available(&mut self.buf[..]) {
-            Ok(n) => n,
-            Err(e) => {
-                tracing::warn!(device = device.device(), "Hokuyo lost: {e}; reconnecting");
-                self.disconnect(now_ns, &mut outcome);
-                return Ok(outcome);
-            }
-        };
-        let arrival_ns = monotonic_ns();
+        outcome: &mut TickOutcome,
+    ) -> Result<(), StageError> {
+        let Arrived {
+            device,
+            bytes,
+            arrival_ns,
+            scans: count,
+        } = arrived;
         let stamp_ns = arrival_ns
             .saturating_sub(device.frame_transfer_ns())
             .saturating_sub(device.report.sweep_ns());
@@ -574,37 +500,26 @@ impl LidarDriver for HokuyoDriver {
         let increment = report.increment_rad() as f32;
         let nominal_period_ns = report.frame_period_ns();
         let excluded = &self.excluded;
-        let [x, y, yaw] = self.mount;
+        let mount = mount_f32(self.mount);
         let mut failed = None;
         let mut status_seen = None;
-        let seq = &mut self.seq;
-        let last_stamp = &mut self.last_stamp_ns;
-        let period = &mut self.period_ns;
-        decoder.push(&self.buf[..n], |event| match event {
+        decoder.push(bytes, |event| match event {
             StreamEvent::Scan(frame) => {
                 if failed.is_some() {
                     return;
                 }
-                if let Some(last) = *last_stamp {
-                    let measured = stamp_ns.saturating_sub(last);
-                    if measured > 0 {
-                        *period = Some(measured);
-                    }
-                }
-                *last_stamp = Some(stamp_ns);
-                let period_s = period.unwrap_or(nominal_period_ns) as f32 * 1e-9;
-                let this_seq = *seq;
+                let meta = ScanMeta {
+                    seq: count.seq,
+                    origin_ns: stamp_ns,
+                    angle_min_rad: angle_min,
+                    angle_increment_rad: increment,
+                    range_min_m: range_min_mm as f32 / 1000.0,
+                    range_max_m: range_max_mm as f32 / 1000.0,
+                    scan_period_s: count.stamp(stamp_ns, nominal_period_ns) as f32 * 1e-9,
+                    mount,
+                };
                 let result = scans.publish(|scan| {
-                    scan.header.origin_scan_seq = this_seq;
-                    scan.header.origin_scan_time_ns = stamp_ns;
-                    scan.angle_min_rad = angle_min;
-                    scan.angle_increment_rad = increment;
-                    scan.range_min_m = range_min_mm as f32 / 1000.0;
-                    scan.range_max_m = range_max_mm as f32 / 1000.0;
-                    scan.scan_period_s = period_s;
-                    scan.sensor_x_m = x as f32;
-                    scan.sensor_y_m = y as f32;
-                    scan.sensor_yaw_rad = yaw as f32;
+                    meta.write_to(scan);
                     let kept = frame.ranges_mm.len().min(scan.ranges_m.len());
                     for (i, (range, &mm)) in scan.ranges_m[..kept]
                         .iter_mut()
@@ -624,8 +539,8 @@ impl LidarDriver for HokuyoDriver {
                 });
                 match result {
                     Ok(_) => {
-                        outcome.scan = Some((this_seq, stamp_ns));
-                        *seq += 1;
+                        outcome.scan = Some((meta.seq, stamp_ns));
+                        count.published(arrival_ns);
                     }
                     Err(e) => failed = Some(e),
                 }
@@ -634,9 +549,6 @@ impl LidarDriver for HokuyoDriver {
         });
         if let Some(e) = failed {
             return Err(e.into());
-        }
-        if outcome.scan.is_some() {
-            self.last_scan_ns = arrival_ns;
         }
         if let Some(status) = status_seen
             && self.status_reported != Some(status)
@@ -650,15 +562,7 @@ impl LidarDriver for HokuyoDriver {
             );
             self.status_reported = Some(status);
         }
-        Ok(outcome)
-    }
-}
-
-impl Drop for HokuyoDriver {
-    fn drop(&mut self) {
-        if let Some(device) = &mut self.device {
-            device.stop();
-        }
+        Ok(())
     }
 }
 
@@ -720,29 +624,13 @@ pub fn probe(
     let mut stamps: Vec<u32> = Vec::new();
     let mut summary = None;
     while summary.is_none() || stamps.len() < PROBE_FRAMES {
-        let now = monotonic_ns();
-        let n = match device.link.read_available(&mut buf) {
-            Ok(0) if now >= deadline => {
-                return Err(HokuyoError::Link {
-                    device: device.device.clone(),
-                    reason: LinkError::Timeout {
-                        what: "five frames of scan data",
-                        timeout_ms,
-                    },
-                });
-            }
-            Ok(0) => {
-                std::thread::sleep(std::time::Duration::from_millis(2));
-                continue;
-            }
-            Ok(n) => n,
-            Err(reason) => {
-                return Err(HokuyoError::Link {
-                    device: device.device.clone(),
-                    reason,
-                });
-            }
-        };
+        let n = device
+            .link
+            .read_within(&mut buf, deadline, "five frames of scan data", timeout_ms)
+            .map_err(|reason| HokuyoError::Link {
+                device: device.device.clone(),
+                reason,
+            })?;
         let mut refused = None;
         device.decoder.push(&buf[..n], |event| match event {
             StreamEvent::Scan(frame) => {

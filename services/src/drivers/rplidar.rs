@@ -33,7 +33,8 @@ use lidar_drivers::rplidar::{
 };
 
 use super::link::{Link, LinkError};
-use super::{LidarDriver, TickOutcome};
+use super::session::{Arrived, DeviceSession, Sensor, SessionDevice, SessionDriver};
+use super::{ScanMeta, TickOutcome, mount_f32};
 use crate::config::{LidarConfig, RplidarScanMode};
 use crate::stage::StageError;
 use runtime::clock::monotonic_ns;
@@ -43,13 +44,10 @@ use runtime::ipc::TopicPublisher;
 pub const BEAMS: usize = 360;
 /// Shortest range the RPLIDARs measure, m.
 pub const RANGE_MIN_M: f32 = 0.15;
-/// Tick of the loop: how often a stall and a due reconnect are checked, ns.
-const TICK_NS: u64 = 10_000_000;
 /// How long a freshly connected sensor gets for its first scan, ns.
 const FIRST_SCAN_TIMEOUT_NS: u64 = 3_000_000_000;
-/// Reconnect backoff bounds, ns.
-const BACKOFF_MIN_NS: u64 = 200_000_000;
-const BACKOFF_MAX_NS: u64 = 2_000_000_000;
+/// Bytes read at a time.
+const READ_LEN: usize = 4096;
 /// Wait for one answer of the handshake, ns.
 const ANSWER_TIMEOUT_NS: u64 = 500_000_000;
 
@@ -131,6 +129,36 @@ pub struct RplidarDevice {
     report: RplidarReport,
     decoder: ScanDecoder,
     baud: u32,
+}
+
+impl SessionDevice for RplidarDevice {
+    fn link(&self) -> &Link {
+        &self.link
+    }
+
+    fn link_mut(&mut self) -> &mut Link {
+        &mut self.link
+    }
+
+    /// Stops the scan and the motor.
+    fn stop(&mut self) {
+        let mut request = [0u8; MAX_REQUEST_LEN];
+        let deadline = monotonic_ns() + 50_000_000;
+        let _ = self
+            .link
+            .write_all(Command::Stop.encode(&mut request), deadline);
+        match self.report.info.family().motor() {
+            MotorControl::Pwm => {
+                let _ = self
+                    .link
+                    .write_all(Command::SetMotorPwm(0).encode(&mut request), deadline);
+            }
+            MotorControl::Dtr => {
+                let _ = self.link.set_dtr(true);
+            }
+            MotorControl::Automatic => {}
+        }
+    }
 }
 
 impl RplidarDevice {
@@ -256,11 +284,6 @@ impl RplidarDevice {
         &self.report
     }
 
-    /// The port's descriptor.
-    pub fn fd(&self) -> std::os::fd::BorrowedFd<'_> {
-        self.link.fd()
-    }
-
     /// Checksum errors and skipped bytes so far.
     pub fn decoder_stats(&self) -> lidar_drivers::rplidar::DecoderStats {
         self.decoder.stats()
@@ -270,31 +293,6 @@ impl RplidarDevice {
     fn unit_transfer_ns(&self) -> u64 {
         let bits = self.decoder.format().unit_len() as u64 * 10;
         bits * 1_000_000_000 / u64::from(self.baud.max(1))
-    }
-
-    /// Stops the scan and the motor, as far as the sensor still listens.
-    pub fn stop(&mut self) {
-        let mut request = [0u8; MAX_REQUEST_LEN];
-        let deadline = monotonic_ns() + 50_000_000;
-        let _ = self
-            .link
-            .write_all(Command::Stop.encode(&mut request), deadline);
-        match self.report.info.family().motor() {
-            MotorControl::Pwm => {
-                let _ = self
-                    .link
-                    .write_all(Command::SetMotorPwm(0).encode(&mut request), deadline);
-            }
-            MotorControl::Dtr => {
-                let _ = self.link.set_dtr(true);
-            }
-            MotorControl::Automatic => {}
-        }
-    }
-
-    /// The port's name.
-    pub fn port(&self) -> &str {
-        &self.port
     }
 }
 
@@ -344,24 +342,18 @@ fn start_motor(link: &mut Link, family: Family) -> Result<(), LinkError> {
 }
 
 /// The RPLIDAR as a lidar driver.
-pub struct RplidarDriver {
+pub type RplidarDriver = SessionDriver<RplidarSensor>;
+
+/// What the RPLIDAR driver knows of its sensor beside the connection: its
+/// port, rate and scan mode, its mount and masks, and the revolution being
+/// binned.
+pub struct RplidarSensor {
     port: PathBuf,
     baud: u32,
     mode: RplidarScanMode,
     mount: [f64; 3],
     excluded: Vec<bool>,
-    device: Option<RplidarDevice>,
     grid: RevolutionGrid,
-    buf: Box<[u8; 4096]>,
-    connected_ns: u64,
-    last_scan_ns: u64,
-    last_boundary_ns: Option<u64>,
-    period_ns: Option<u64>,
-    stall_scans: f64,
-    reconnect_at_ns: u64,
-    backoff_ns: u64,
-    seq: u64,
-    checksum_errors_reported: u64,
 }
 
 impl RplidarDriver {
@@ -388,203 +380,62 @@ impl RplidarDriver {
             grid.increment_rad(),
             BEAMS,
         );
-        let now = monotonic_ns();
-        Ok(Self {
+        let session = DeviceSession::new(
+            "RPLIDAR",
+            port.display().to_string(),
+            device,
+            READ_LEN,
+            FIRST_SCAN_TIMEOUT_NS,
+            stall_scans,
+        );
+        let sensor = RplidarSensor {
             port,
             baud: config.baud,
             mode: config.scan_mode,
             mount: config.mount,
             excluded,
-            device: Some(device),
             grid,
-            buf: Box::new([0; 4096]),
-            connected_ns: now,
-            last_scan_ns: now,
-            last_boundary_ns: None,
-            period_ns: None,
-            stall_scans,
-            reconnect_at_ns: 0,
-            backoff_ns: BACKOFF_MIN_NS,
-            seq: 0,
-            checksum_errors_reported: 0,
-        })
-    }
-
-    /// Scans published.
-    pub fn scans(&self) -> u64 {
-        self.seq
-    }
-
-    fn disconnect(&mut self, now_ns: u64, outcome: &mut TickOutcome) {
-        if let Some(mut device) = self.device.take() {
-            device.stop();
-        }
-        self.grid.reset();
-        self.last_boundary_ns = None;
-        self.reconnect_at_ns = now_ns + self.backoff_ns;
-        outcome.device_changed = true;
-    }
-
-    fn try_reconnect(&mut self, now_ns: u64, outcome: &mut TickOutcome) {
-        match RplidarDevice::connect(&self.port, self.baud, self.mode) {
-            Ok(device) => {
-                tracing::info!(port = %self.port.display(), "RPLIDAR reconnected");
-                self.device = Some(device);
-                self.backoff_ns = BACKOFF_MIN_NS;
-                let now = monotonic_ns();
-                self.connected_ns = now;
-                self.last_scan_ns = now;
-                self.checksum_errors_reported = 0;
-                outcome.device_changed = true;
-            }
-            Err(e) => {
-                tracing::warn!(
-                    retry_in_ms = self.backoff_ns / 1_000_000,
-                    "reconnect failed: {e}"
-                );
-                self.reconnect_at_ns = now_ns + self.backoff_ns;
-                self.backoff_ns = (self.backoff_ns * 2).min(BACKOFF_MAX_NS);
-            }
-        }
-    }
-
-    /// Publishes the revolution the grid completed, stamped as the module
-    /// docs say.
-    fn publish(
-        &mut self,
-        arrival_ns: u64,
-        samples_after: u64,
-        scans: &mut TopicPublisher<LaserScan>,
-        outcome: &mut TickOutcome,
-    ) -> Result<(), StageError> {
-        let Some(device) = &self.device else {
-            return Ok(());
         };
-        let sample_ns = device.report().sample_ns();
-        let held_back = match device.report().format {
-            ScanFormat::Express => lidar_drivers::rplidar::CAPSULE_SAMPLES as u64,
-            ScanFormat::Standard => 0,
-        };
-        let transfer_ns = device.unit_transfer_ns();
-        let range_max_m = device.report().info.family().range_max_m();
-        let increment = self.grid.increment_rad() as f32;
-        let angle_min = self.grid.angle_min_rad() as f32;
-        let Some((ranges, samples)) = self.grid.take_finished() else {
-            return Ok(());
-        };
-        let scan_ns = u64::from(samples) * sample_ns;
-        let stamp_ns = arrival_ns
-            .saturating_sub(transfer_ns)
-            .saturating_sub((samples_after + held_back) * sample_ns)
-            .saturating_sub(scan_ns);
-        if let Some(last) = self.last_boundary_ns {
-            let measured = stamp_ns.saturating_sub(last);
-            if measured > 0 {
-                self.period_ns = Some(measured);
-            }
-        }
-        self.last_boundary_ns = Some(stamp_ns);
-        let period_s = self.period_ns.unwrap_or(scan_ns) as f32 * 1e-9;
-        let seq = self.seq;
-        let excluded = &self.excluded;
-        let [x, y, yaw] = self.mount;
-        let mut truncated = 0;
-        scans.publish(|scan| {
-            scan.header.origin_scan_seq = seq;
-            scan.header.origin_scan_time_ns = stamp_ns;
-            scan.angle_min_rad = angle_min;
-            scan.angle_increment_rad = increment;
-            scan.range_min_m = RANGE_MIN_M;
-            scan.range_max_m = range_max_m;
-            scan.scan_period_s = period_s;
-            scan.sensor_x_m = x as f32;
-            scan.sensor_y_m = y as f32;
-            scan.sensor_yaw_rad = yaw as f32;
-            scan.set_ranges(ranges);
-            let kept = (scan.beam_count as usize).min(MAX_BEAMS);
-            for (range, &masked) in scan.ranges_m[..kept].iter_mut().zip(excluded) {
-                if masked {
-                    *range = f32::NAN;
-                }
-            }
-            truncated = u64::from(scan.truncated_beams);
-        })?;
-        self.seq += 1;
-        self.last_scan_ns = arrival_ns;
-        outcome.scan = Some((seq, stamp_ns));
-        outcome.truncated_beams += truncated;
-        Ok(())
+        Ok(Self::from_parts(sensor, session))
     }
 }
 
-impl LidarDriver for RplidarDriver {
-    fn tick_period_ns(&self) -> u64 {
-        TICK_NS
+impl Sensor for RplidarSensor {
+    type Device = RplidarDevice;
+    type Error = RplidarError;
+
+    fn connect(&self) -> Result<RplidarDevice, RplidarError> {
+        RplidarDevice::connect(&self.port, self.baud, self.mode)
     }
 
-    fn tick(
+    fn reconnected(&mut self, _device: &RplidarDevice) {
+        tracing::info!(port = %self.port.display(), "RPLIDAR reconnected");
+        // A revolution begun before the device was lost is dropped.
+        self.grid.reset();
+    }
+
+    fn errors(device: &RplidarDevice) -> u64 {
+        device.decoder_stats().checksum_errors
+    }
+
+    fn report_errors(&self, device: &RplidarDevice) {
+        tracing::warn!(
+            port = %self.port.display(),
+            checksum_errors = device.decoder_stats().checksum_errors,
+            "scan data with checksum errors dropped"
+        );
+    }
+
+    fn arrived(
         &mut self,
-        now_ns: u64,
-        _scans: &mut TopicPublisher<LaserScan>,
-    ) -> Result<TickOutcome, StageError> {
-        let mut outcome = TickOutcome::default();
-        let Some(device) = &self.device else {
-            if now_ns >= self.reconnect_at_ns {
-                self.try_reconnect(now_ns, &mut outcome);
-            }
-            return Ok(outcome);
-        };
-        let errors = device.decoder_stats().checksum_errors;
-        if errors > self.checksum_errors_reported {
-            tracing::warn!(
-                port = device.port(),
-                checksum_errors = errors,
-                "scan data with checksum errors dropped"
-            );
-            self.checksum_errors_reported = errors;
-        }
-        let limit_ns = match self.period_ns {
-            Some(p) if self.seq > 0 => (p as f64 * self.stall_scans) as u64,
-            _ => FIRST_SCAN_TIMEOUT_NS,
-        };
-        let since = self.last_scan_ns.max(self.connected_ns);
-        if now_ns.saturating_sub(since) > limit_ns {
-            tracing::warn!(
-                port = %self.port.display(),
-                silent_ms = now_ns.saturating_sub(since) / 1_000_000,
-                "RPLIDAR stalled: no scan; reconnecting"
-            );
-            self.disconnect(now_ns, &mut outcome);
-        }
-        Ok(outcome)
-    }
-
-    fn device(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
-        self.device.as_ref().map(RplidarDevice::fd)
-    }
-
-    fn on_readable(
-        &mut self,
-        now_ns: u64,
+        arrived: Arrived<'_, RplidarDevice>,
         scans: &mut TopicPublisher<LaserScan>,
-    ) -> Result<TickOutcome, StageError> {
-        let mut outcome = TickOutcome::default();
-        let Some(device) = self.device.as_mut() else {
-            return Ok(outcome);
-        };
-        let n = match device.link.read_available(&mut self.buf[..]) {
-            Ok(n) => n,
-            Err(e) => {
-                tracing::warn!(port = %self.port.display(), "RPLIDAR lost: {e}; reconnecting");
-                self.disconnect(now_ns, &mut outcome);
-                return Ok(outcome);
-            }
-        };
-        let arrival_ns = monotonic_ns();
+        outcome: &mut TickOutcome,
+    ) -> Result<(), StageError> {
         let grid = &mut self.grid;
         let mut completed = false;
         let mut samples_after = 0u64;
-        device.decoder.push(&self.buf[..n], |s| {
+        arrived.device.decoder.push(arrived.bytes, |s| {
             if grid.push(s.angle_deg, s.distance_mm, s.start) {
                 completed = true;
                 // The sample that began the next revolution.
@@ -594,18 +445,80 @@ impl LidarDriver for RplidarDriver {
             }
         });
         if completed {
-            self.publish(arrival_ns, samples_after, scans, &mut outcome)?;
+            publish(
+                arrived,
+                grid,
+                samples_after,
+                self.mount,
+                &self.excluded,
+                scans,
+                outcome,
+            )?;
         }
-        Ok(outcome)
+        Ok(())
     }
 }
 
-impl Drop for RplidarDriver {
-    fn drop(&mut self) {
-        if let Some(device) = &mut self.device {
-            device.stop();
+/// Publishes the revolution `grid` completed, from bytes of `arrived`
+/// with `samples_after` samples after it, stamped as the module docs say.
+fn publish(
+    arrived: Arrived<'_, RplidarDevice>,
+    grid: &mut RevolutionGrid,
+    samples_after: u64,
+    mount: [f64; 3],
+    excluded: &[bool],
+    scans: &mut TopicPublisher<LaserScan>,
+    outcome: &mut TickOutcome,
+) -> Result<(), StageError> {
+    let Arrived {
+        device,
+        arrival_ns,
+        scans: count,
+        ..
+    } = arrived;
+    let sample_ns = device.report().sample_ns();
+    let held_back = match device.report().format {
+        ScanFormat::Express => lidar_drivers::rplidar::CAPSULE_SAMPLES as u64,
+        ScanFormat::Standard => 0,
+    };
+    let transfer_ns = device.unit_transfer_ns();
+    let range_max_m = device.report().info.family().range_max_m();
+    let increment = grid.increment_rad() as f32;
+    let angle_min = grid.angle_min_rad() as f32;
+    let Some((ranges, samples)) = grid.take_finished() else {
+        return Ok(());
+    };
+    let scan_ns = u64::from(samples) * sample_ns;
+    let stamp_ns = arrival_ns
+        .saturating_sub(transfer_ns)
+        .saturating_sub((samples_after + held_back) * sample_ns)
+        .saturating_sub(scan_ns);
+    let meta = ScanMeta {
+        seq: count.seq,
+        origin_ns: stamp_ns,
+        angle_min_rad: angle_min,
+        angle_increment_rad: increment,
+        range_min_m: RANGE_MIN_M,
+        range_max_m,
+        scan_period_s: count.stamp(stamp_ns, scan_ns) as f32 * 1e-9,
+        mount: mount_f32(mount),
+    };
+    let mut truncated = 0;
+    scans.publish(|scan| {
+        meta.write_to(scan);
+        scan.set_ranges(ranges);
+        let kept = (scan.beam_count as usize).min(MAX_BEAMS);
+        for (range, &masked) in scan.ranges_m[..kept].iter_mut().zip(excluded) {
+            if masked {
+                *range = f32::NAN;
+            }
         }
-    }
+        truncated = u64::from(scan.truncated_beams);
+    })?;
+    count.published(arrival_ns);
+    outcome.scan = Some((meta.seq, stamp_ns));
+    outcome.truncated_beams += truncated;
+    Ok(())
 }
 
 /// What `dodger lidar probe` prints.
@@ -658,29 +571,18 @@ pub fn probe(
     let mut boundaries: Vec<u64> = Vec::new();
     let mut summary = None;
     while summary.is_none() {
-        let now = monotonic_ns();
-        let n = match device.link.read_available(&mut buf) {
-            Ok(0) if now >= deadline => {
-                return Err(RplidarError::Link {
-                    port: device.port.clone(),
-                    reason: LinkError::Timeout {
-                        what: "a whole revolution of scan data",
-                        timeout_ms,
-                    },
-                });
-            }
-            Ok(0) => {
-                std::thread::sleep(std::time::Duration::from_millis(2));
-                continue;
-            }
-            Ok(n) => n,
-            Err(reason) => {
-                return Err(RplidarError::Link {
-                    port: device.port.clone(),
-                    reason,
-                });
-            }
-        };
+        let n = device
+            .link
+            .read_within(
+                &mut buf,
+                deadline,
+                "a whole revolution of scan data",
+                timeout_ms,
+            )
+            .map_err(|reason| RplidarError::Link {
+                port: device.port.clone(),
+                reason,
+            })?;
         let mut completed = false;
         device.decoder.push(&buf[..n], |s| {
             completed |= grid.push(s.angle_deg, s.distance_mm, s.start);

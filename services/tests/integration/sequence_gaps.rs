@@ -5,34 +5,9 @@
 //! hop latency. Each test has its own prefix and removes its files.
 
 use ipc_types::{LaserScan, topic};
-use runtime::ipc::{Bus, cleanup_dead_nodes, file_prefix, iceoryx2_config, qos};
+use runtime::ipc::{Bus, qos};
 
-/// A unique prefix; on drop, what the test left in `/dev/shm` is removed.
-struct Prefix(String);
-
-impl Prefix {
-    fn new(test: &str) -> Self {
-        Self(format!("gaps{}{test}", std::process::id()))
-    }
-}
-
-impl Drop for Prefix {
-    fn drop(&mut self) {
-        if let Ok(config) = iceoryx2_config(&self.0) {
-            cleanup_dead_nodes(&config);
-        }
-        let start = format!("{}_", file_prefix(&self.0));
-        for entry in std::fs::read_dir("/dev/shm")
-            .into_iter()
-            .flatten()
-            .flatten()
-        {
-            if entry.file_name().to_string_lossy().starts_with(&start) {
-                let _ = std::fs::remove_file(entry.path());
-            }
-        }
-    }
-}
+use crate::support::Place;
 
 /// Receives everything waiting; returns the sequence numbers received.
 fn drain(subscriber: &mut runtime::ipc::TopicSubscriber<LaserScan>) -> Vec<u64> {
@@ -45,8 +20,8 @@ fn drain(subscriber: &mut runtime::ipc::TopicSubscriber<LaserScan>) -> Vec<u64> 
 
 #[test]
 fn messages_lost_to_a_full_queue_are_counted_as_gaps() {
-    let prefix = Prefix::new("lost");
-    let bus = Bus::open(&prefix.0, "test").unwrap();
+    let prefix = Place::new("gaps-lost");
+    let bus = Bus::open(&prefix.prefix, "test").unwrap();
     let mut subscriber = bus.subscriber::<LaserScan>(topic::SCAN).unwrap();
     let mut publisher = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
     publisher.publish(|_| {}).unwrap();
@@ -63,8 +38,8 @@ fn messages_lost_to_a_full_queue_are_counted_as_gaps() {
 
 #[test]
 fn a_restarted_publisher_repeating_sequence_numbers_is_not_a_gap() {
-    let prefix = Prefix::new("restart");
-    let bus = Bus::open(&prefix.0, "test").unwrap();
+    let prefix = Place::new("gaps-restart");
+    let bus = Bus::open(&prefix.prefix, "test").unwrap();
     let mut subscriber = bus.subscriber::<LaserScan>(topic::SCAN).unwrap();
     let mut first = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
     for _ in 0..3 {
@@ -82,8 +57,8 @@ fn a_restarted_publisher_repeating_sequence_numbers_is_not_a_gap() {
 
 #[test]
 fn a_message_from_the_history_has_no_hop_latency() {
-    let prefix = Prefix::new("history");
-    let bus = Bus::open(&prefix.0, "test").unwrap();
+    let prefix = Place::new("gaps-history");
+    let bus = Bus::open(&prefix.prefix, "test").unwrap();
     let mut publisher = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
     publisher.publish(|_| {}).unwrap();
     // Published before the subscriber existed: the publisher hands it over

@@ -1,9 +1,11 @@
-//! What the rplidar tests share: a unique shared-memory prefix removed on
-//! drop, a folder for the pseudo-terminal links, and a loop that drives a
-//! device-paced driver the way the lidar process does (its descriptor
-//! polled beside a 10 ms tick).
+//! What the tests of this package share: a unique shared-memory prefix
+//! removed on drop with a folder for the pseudo-terminal links, a loop that
+//! drives a device-paced lidar driver the way the lidar process does (its
+//! descriptor polled beside a 10 ms tick), the recorded data, and in
+//! [`bags`] and [`wheels`] small ROS 1 bags and emulated motor controllers.
 
-#![allow(dead_code)]
+pub mod bags;
+pub mod wheels;
 
 use std::os::fd::AsFd;
 use std::path::PathBuf;
@@ -28,7 +30,7 @@ impl Place {
     /// For test `name`.
     pub fn new(name: &str) -> Self {
         Self {
-            prefix: format!("rpl{}{name}", std::process::id()),
+            prefix: format!("svc{}{name}", std::process::id()),
             dir: tempfile::tempdir().expect("a temporary folder"),
         }
     }
@@ -38,8 +40,8 @@ impl Place {
         self.dir.path().join("ttyRPLIDAR")
     }
 
-    /// A lidar configuration for the link.
-    pub fn config(&self, mode: RplidarScanMode) -> LidarConfig {
+    /// An RPLIDAR configuration for the link.
+    pub fn rplidar_config(&self, mode: RplidarScanMode) -> LidarConfig {
         LidarConfig {
             driver: services::config::DriverKind::Rplidar,
             port: Some(self.link()),
@@ -112,4 +114,24 @@ pub fn drive(
         }
     }
     published
+}
+
+/// The recorded file `name` in `DODGER_DATA_DIR` (default: `shared/data/lidar` beside the
+/// workspace), or `None` after saying plainly that the test is skipped.
+pub fn data_file(name: &str) -> Option<PathBuf> {
+    let dir = std::env::var_os("DODGER_DATA_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../shared/data/lidar"
+            ))
+        });
+    let path = dir.join(name);
+    if path.is_file() {
+        Some(path)
+    } else {
+        println!("skipped: {} is not there", path.display());
+        None
+    }
 }

@@ -1,24 +1,21 @@
 //! Tests of the replay readers: the recorded logs in `DODGER_DATA_DIR` against the figures the
 //! data README gives (each skipped when the data is absent), and bad input built here.
 
-mod recorded_data;
-mod replay_support;
-
 use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::io::{BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 
+use crate::support::bags::{
+    BagWriter, LASER_SCAN_MD5, ODOMETRY_MD5, laser_scan_message, odometry_message, small_bag,
+};
+use crate::support::data_file;
 use flate2::Compression;
 use flate2::read::MultiGzDecoder;
 use flate2::write::GzEncoder;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
-use recorded_data::data_file;
-use replay_support::{
-    BagWriter, LASER_SCAN_MD5, ODOMETRY_MD5, laser_scan_message, odometry_message, small_bag,
-};
 use services::replay::{
     Location, OdometryRecord, Recording, RecordingFormat, RecordingSummary, ReplayError,
     ReplayEvent, ReplayOptions, ScanRecord,
@@ -29,6 +26,20 @@ const FREIBURG: &str = "freiburg-079-corrected.log.gz";
 const DEMO_BAG: &str = "demo_stationary_simple_environment.bag";
 const GENERAL_TRACKING: &str = "general_tracking_moving_1.bag.zip";
 const PERSON_FOLLOWING: &str = "person_following_outdoor_1.bag.zip";
+
+/// Fails unless `error` is a truncation found at a line of a log.
+fn assert_truncated_at_a_line(error: &Option<ReplayError>) {
+    assert!(
+        matches!(
+            error,
+            Some(ReplayError::Truncated {
+                at: Location::Line(_),
+                ..
+            })
+        ),
+        "{error:?}"
+    );
+}
 
 /// A recording read to its end without error.
 struct Loaded {
@@ -514,16 +525,7 @@ fn intel_log_cut_mid_stream_delivers_its_first_scans_then_a_truncation() {
     let (events, error) = drain(Recording::open(&cut).unwrap());
     let delivered = scans(&events).len();
     assert!(delivered > 100 && delivered < 910, "{delivered}");
-    assert!(
-        matches!(
-            error,
-            Some(ReplayError::Truncated {
-                at: Location::Line(_),
-                ..
-            })
-        ),
-        "{error:?}"
-    );
+    assert_truncated_at_a_line(&error);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -866,16 +868,7 @@ fn truncated_gzip_log_delivers_its_scans_then_a_truncation() {
     );
     let expected_times = (0..delivered.len()).map(|line| (1e9 + 1e8 * line as f64) as u64);
     assert!(delivered.iter().map(|scan| scan.time_ns).eq(expected_times));
-    assert!(
-        matches!(
-            error,
-            Some(ReplayError::Truncated {
-                at: Location::Line(_),
-                ..
-            })
-        ),
-        "{error:?}"
-    );
+    assert_truncated_at_a_line(&error);
 }
 
 #[test]

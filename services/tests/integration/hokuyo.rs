@@ -4,17 +4,16 @@
 //! sensor closing the connection mid-run, and a sensor that stops
 //! answering.
 
-mod rplidar_support;
-
 use ipc_types::{LaserScan, topic};
 use lidar_drivers::emulator::hokuyo::{HokuyoEmulator, HokuyoProfile};
 use lidar_drivers::emulator::{Emulator, RoomScene, RunningEmulator, ScanFrame};
 use lidar_drivers::hokuyo::{ScanCommand, Status};
-use rplidar_support::{Place, drive};
-use runtime::ipc::Bus;
+use runtime::ipc::{Bus, TopicPublisher};
 use services::config::{DriverKind, LidarConfig, ScipCommand};
 use services::drivers::LidarDriver;
 use services::drivers::hokuyo::{HokuyoDevice, HokuyoDriver, HokuyoError, Transport, probe};
+
+use crate::support::{Place, drive};
 
 fn room() -> RoomScene {
     RoomScene::new(360, 2.0, 40.0)
@@ -223,15 +222,49 @@ fn garbage_and_checksum_errors_drop_only_their_frames_and_are_counted() {
     );
 }
 
-#[test]
-fn the_sensor_closing_the_connection_stops_the_scans_and_the_driver_reconnects() {
-    let place = Place::new("hokuyo-hangup");
-    let bus = Bus::open(&place.prefix, "test").unwrap();
-    let mut scans = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
+/// A UST-10LX streaming MD over TCP to a driver that has published ten
+/// scans.
+struct Streaming {
+    driver: HokuyoDriver,
+    device: RunningEmulator,
+    scans: TopicPublisher<LaserScan>,
+    /// The scans published so far.
+    before: u64,
+    _bus: Bus,
+    _place: Place,
+}
+
+fn streaming(name: &str) -> Streaming {
+    let place = Place::new(name);
+    let bus = Bus::open(&place.prefix, "test").expect("the bus opens");
+    let mut scans = bus
+        .publisher::<LaserScan>(topic::SCAN)
+        .expect("a publisher");
     let (device, address) = tcp_emulator(HokuyoProfile::ust_10lx());
-    let mut driver = HokuyoDriver::new(&tcp_config(&address, ScipCommand::Md), 3.0).unwrap();
+    let mut driver = HokuyoDriver::new(&tcp_config(&address, ScipCommand::Md), 3.0)
+        .expect("the driver connects");
     let before = drive(&mut driver, &mut scans, 3_000_000_000, |n| n >= 10);
     assert!(before >= 10, "scans before: {before}");
+    Streaming {
+        driver,
+        device,
+        scans,
+        before,
+        _bus: bus,
+        _place: place,
+    }
+}
+
+#[test]
+fn the_sensor_closing_the_connection_stops_the_scans_and_the_driver_reconnects() {
+    let Streaming {
+        mut driver,
+        device,
+        mut scans,
+        before,
+        _bus,
+        _place,
+    } = streaming("hokuyo-hangup");
 
     device.faults().hang_up();
     // Less than the first backoff (0.2 s): still disconnected.
@@ -248,13 +281,14 @@ fn the_sensor_closing_the_connection_stops_the_scans_and_the_driver_reconnects()
 
 #[test]
 fn a_sensor_that_stops_answering_is_a_stall_then_a_reconnect_when_it_answers_again() {
-    let place = Place::new("hokuyo-silent");
-    let bus = Bus::open(&place.prefix, "test").unwrap();
-    let mut scans = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
-    let (device, address) = tcp_emulator(HokuyoProfile::ust_10lx());
-    let mut driver = HokuyoDriver::new(&tcp_config(&address, ScipCommand::Md), 3.0).unwrap();
-    let before = drive(&mut driver, &mut scans, 3_000_000_000, |n| n >= 10);
-    assert!(before >= 10, "scans before: {before}");
+    let Streaming {
+        mut driver,
+        device,
+        mut scans,
+        before: _,
+        _bus,
+        _place,
+    } = streaming("hokuyo-silent");
 
     device.faults().set_silent(true);
     // Three scan periods of 25 ms make a stall; reconnects fail meanwhile.

@@ -9,9 +9,7 @@ use services::offline::clear_mot::{ClearMot, Person, Protocol, Scores, people_pe
 use services::offline::{OfflineOptions, track_recording};
 use services::replay::Recording;
 
-mod recorded_data;
-
-use recorded_data::data_file;
+use crate::support::data_file;
 
 fn options(odometry: OdometrySource) -> OfflineOptions {
     let config = ServiceConfig::default();

@@ -2,17 +2,16 @@
 //! pair: the handshake, both scan formats, a health error at start, a
 //! silent port, and an unplugged sensor that comes back.
 
-mod rplidar_support;
-
 use ipc_types::{LaserScan, topic};
 use lidar_drivers::emulator::rplidar::{RplidarEmulator, RplidarProfile};
 use lidar_drivers::emulator::{PtyLink, RoomScene, RunningEmulator};
 use lidar_drivers::rplidar::{Health, HealthStatus};
-use rplidar_support::{Place, drive};
 use runtime::ipc::Bus;
 use services::config::RplidarScanMode;
 use services::drivers::LidarDriver;
 use services::drivers::rplidar::{RplidarDevice, RplidarDriver, RplidarError, probe};
+
+use crate::support::{Place, drive};
 
 fn emulator(place: &Place, profile: RplidarProfile) -> RunningEmulator {
     RunningEmulator::spawn(
@@ -93,7 +92,8 @@ fn an_unplugged_sensor_stops_the_scans_and_the_driver_reconnects_when_it_is_back
     let mut scans = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
     let mut subscriber = bus.subscriber::<LaserScan>(topic::SCAN).unwrap();
     let device = emulator(&place, RplidarProfile::default());
-    let mut driver = RplidarDriver::new(&place.config(RplidarScanMode::Express), 3.0).unwrap();
+    let mut driver =
+        RplidarDriver::new(&place.rplidar_config(RplidarScanMode::Express), 3.0).unwrap();
     let before = drive(&mut driver, &mut scans, 3_000_000_000, |n| n >= 10);
     assert!(before >= 10, "scans while plugged in: {before}");
     let latest = subscriber.latest().unwrap().expect("a scan arrived");
