@@ -1,5 +1,8 @@
-//! Test helpers for the replay readers: a writer of small ROS 1 bags, so
-//! that bad-input tests need no data files.
+//! Test helpers for the replay readers: the messages of small ROS 1 bags
+//! (written by the library's `BagWriter`), so that bad-input tests need no
+//! data files.
+
+pub use services::replay::bag_writer::BagWriter;
 
 /// MD5 of `sensor_msgs/LaserScan`.
 pub const LASER_SCAN_MD5: &str = "90c7ef2dc6895d81024acba2ac42f369";
@@ -82,133 +85,6 @@ pub fn transform_message(parent: &str, child: &str, x_m: f64, y_m: f64, yaw_rad:
     out
 }
 
-/// One record: `u32 header_len, header fields, u32 data_len, data`.
-pub fn record(fields: &[(&str, &[u8])], data: &[u8]) -> Vec<u8> {
-    let header: Vec<u8> = fields
-        .iter()
-        .flat_map(|(name, value)| field(name, value))
-        .collect();
-    let mut out = (header.len() as u32).to_le_bytes().to_vec();
-    out.extend(header);
-    out.extend((data.len() as u32).to_le_bytes());
-    out.extend_from_slice(data);
-    out
-}
-
-/// One header field: `u32 length, name=value`.
-fn field(name: &str, value: &[u8]) -> Vec<u8> {
-    let mut out = ((name.len() + 1 + value.len()) as u32)
-        .to_le_bytes()
-        .to_vec();
-    out.extend_from_slice(name.as_bytes());
-    out.push(b'=');
-    out.extend_from_slice(value);
-    out
-}
-
-/// Writes small ROS 1 bags v2.0: connections and messages in chunks, no index section.
-#[derive(Default)]
-pub struct BagWriter {
-    chunks: Vec<Vec<u8>>,
-    open_chunk: Vec<u8>,
-    compression: Option<&'static str>,
-}
-
-impl BagWriter {
-    /// An empty bag.
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// Declares connection `id` on `topic` with the definition MD5 `md5` and type name `type_name`.
-    pub fn connection(&mut self, id: u32, topic: &str, type_name: &str, md5: &str) -> &mut Self {
-        let mut data = Vec::new();
-        for (name, value) in [("topic", topic), ("type", type_name), ("md5sum", md5)] {
-            data.extend(field(name, value.as_bytes()));
-        }
-        data.extend(field("message_definition", b""));
-        let record = record(
-            &[
-                ("op", &[0x07]),
-                ("conn", &id.to_le_bytes()),
-                ("topic", topic.as_bytes()),
-            ],
-            &data,
-        );
-        self.open_chunk.extend(record);
-        self
-    }
-
-    /// Adds a message on connection `conn`, recorded at `time_ns`.
-    pub fn message(&mut self, conn: u32, time_ns: u64, data: &[u8]) -> &mut Self {
-        let mut time = ((time_ns / 1_000_000_000) as u32).to_le_bytes().to_vec();
-        time.extend(((time_ns % 1_000_000_000) as u32).to_le_bytes());
-        let record = record(
-            &[
-                ("op", &[0x02]),
-                ("conn", &conn.to_le_bytes()),
-                ("time", &time),
-            ],
-            data,
-        );
-        self.open_chunk.extend(record);
-        self
-    }
-
-    /// Ends the current chunk; the next records go into a new one.
-    pub fn end_chunk(&mut self) -> &mut Self {
-        if !self.open_chunk.is_empty() {
-            self.chunks.push(std::mem::take(&mut self.open_chunk));
-        }
-        self
-    }
-
-    /// Marks every chunk as compressed with `compression` (their bytes stay as they are).
-    pub fn claim_compression(&mut self, compression: &'static str) -> &mut Self {
-        self.compression = Some(compression);
-        self
-    }
-
-    /// The bag's bytes; its header places the index section at the end of the file.
-    pub fn bytes(&mut self) -> Vec<u8> {
-        self.end_chunk();
-        let compression = self.compression.unwrap_or("none");
-        let chunks: Vec<u8> = self
-            .chunks
-            .iter()
-            .flat_map(|chunk| {
-                let size = (chunk.len() as u32).to_le_bytes();
-                record(
-                    &[
-                        ("op", &[0x05]),
-                        ("compression", compression.as_bytes()),
-                        ("size", &size),
-                    ],
-                    chunk,
-                )
-            })
-            .collect();
-        let chunk_count = (self.chunks.len() as u32).to_le_bytes();
-        let header = |index_pos: u64| {
-            let fields: [(&str, &[u8]); 4] = [
-                ("op", &[0x03]),
-                ("index_pos", &index_pos.to_le_bytes()),
-                ("conn_count", &0u32.to_le_bytes()),
-                ("chunk_count", &chunk_count),
-            ];
-            record(&fields, &[b' '; 64])
-        };
-        let magic = b"#ROSBAG V2.0\n";
-        let index_pos = magic.len() + header(0).len() + chunks.len();
-        let mut out = magic.to_vec();
-        out.extend(header(index_pos as u64));
-        out.extend(chunks);
-        out
-    }
-}
-
-/// A bag of `/tf` placing `laser` at x 0.5, y -0.25, yaw 0.5 rad on `/base_link`; odometry on
-/// `/odom` every 0.05 s from 0.95 s to 1.25 s; three scans on `/scan` (frame `laser`, 4 beams:
 /// 1 m, +inf, NaN, 0 m) stamped 0.97, 1.07 and 1.17 s and recorded 30 ms later; in two chunks.
 pub fn small_bag() -> Vec<u8> {
     let ranges = [1.0, f32::INFINITY, f32::NAN, 0.0];
