@@ -17,6 +17,14 @@ use ros2_link::qos;
 use runtime::ipc::Bus;
 use support::TestSet;
 
+const ROS_UP: [&str; 5] = [
+    "up",
+    "--set",
+    "lidar.driver=\"ros2\"",
+    "--set",
+    "actuator.backend=\"ros2\"",
+];
+
 const ROS_SET: [&str; 4] = [
     "--set",
     "lidar.driver=\"ros2\"",
@@ -46,10 +54,15 @@ fn emulated_robot(set: &mut TestSet, extra: &[&str]) {
 }
 
 fn run_summary(set: &mut TestSet) -> (serde_json::Value, String) {
+    run_summary_with(set, &[])
+}
+
+fn run_summary_with(set: &mut TestSet, extra: &[&str]) -> (serde_json::Value, String) {
     let summary_path = set.dir.path().join("summary.json");
     let path = summary_path.to_str().expect("utf-8 path").to_string();
     let mut args = vec!["run"];
     args.extend_from_slice(&ROS_SET);
+    args.extend_from_slice(extra);
     args.extend_from_slice(&["--summary-json", &path]);
     let output = set.run(&args, Duration::from_secs(120));
     let stderr = String::from_utf8_lossy(&output.stderr).to_string();
@@ -176,6 +189,103 @@ fn a_lost_ros_robot_is_stale_perception_and_zero_velocity_until_shutdown() {
         set.stop(Duration::from_secs(10)),
         "the launcher did not stop on SIGTERM"
     );
+    assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
+    set.assert_no_shm_left();
+}
+
+/// What the base saw on `/cmd_vel` during a run.
+#[derive(Debug, Default)]
+struct VelocitySeen {
+    count: u64,
+    fastest_m_s: f64,
+    largest_turn_rad_s: f64,
+    /// Velocities below half the planner's after one at its speed.
+    slowed: u64,
+}
+
+/// Listens to `/cmd_vel` on `domain` until `stop`, on its own thread.
+fn watch_cmd_vel(
+    domain: u16,
+    planner_m_s: f64,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+) -> std::thread::JoinHandle<VelocitySeen> {
+    std::thread::spawn(move || {
+        let mut node = RosNode::new("test_base", domain).expect("node");
+        let cmd_vel = node
+            .subscription::<Twist>("/cmd_vel", &qos::commands())
+            .expect("reader");
+        let mut seen = VelocitySeen::default();
+        let mut at_speed = false;
+        while !stop.load(Ordering::Relaxed) {
+            while let Ok(Some((t, _))) = cmd_vel.take() {
+                seen.count += 1;
+                seen.fastest_m_s = seen.fastest_m_s.max(t.linear.x.abs());
+                seen.largest_turn_rad_s = seen.largest_turn_rad_s.max(t.angular.z.abs());
+                at_speed |= t.linear.x > 0.9 * planner_m_s;
+                if at_speed && t.linear.x < 0.5 * planner_m_s {
+                    seen.slowed += 1;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        seen
+    })
+}
+
+#[test]
+fn filter_mode_passes_the_planners_velocity_on_never_faster_and_slows_for_the_walker() {
+    let (mut set, domain) = ros_set("ros2filter");
+    // The planner: 0.7 m/s straight ahead, through the walker's lane, at 20 Hz.
+    let planner_m_s = 0.7;
+    emulated_robot(&mut set, &["--cmd-vel-in", "0.7"]);
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let watcher = watch_cmd_vel(domain, planner_m_s, std::sync::Arc::clone(&stop));
+    let (summary, _) = run_summary_with(&mut set, &["--set", "controller.mode=\"filter\""]);
+    stop.store(true, Ordering::Relaxed);
+    let seen = watcher.join().expect("watcher");
+    let run = &summary["run"];
+    assert_eq!(run["ended_by"], "goal", "{summary:#}");
+    assert_eq!(run["sim"]["robot_fault_collisions"], 0, "{summary:#}");
+    assert!(seen.count > 100, "{seen:?}");
+    assert!(
+        seen.fastest_m_s <= planner_m_s + 1e-9 && seen.largest_turn_rad_s == 0.0,
+        "faster than asked, or turning: {seen:?}"
+    );
+    assert!(seen.slowed > 0, "never slowed for the walker: {seen:?}");
+    assert!(set.stop_companions(Duration::from_secs(5)));
+    assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
+    set.assert_no_shm_left();
+}
+
+#[test]
+fn filter_mode_stops_when_the_planner_falls_silent() {
+    let (mut set, _) = ros_set("ros2silent");
+    // A robot but no planner: every request is missing, so nothing moves.
+    emulated_robot(&mut set, &[]);
+    set.spawn(&[&ROS_UP[..], &["--set", "controller.mode=\"filter\""][..]].concat());
+    let bus = Bus::open(&set.prefix, "test").expect("bus");
+    let mut commands = bus
+        .subscriber::<ipc_types::VelocityCommand>(topic::CMD)
+        .expect("cmd");
+    let mut stale = 0;
+    let mut moving = 0;
+    wait_until(Duration::from_secs(20), || {
+        while let Ok(Some(c)) = commands.receive() {
+            let c = c.message();
+            if c.command_status() == ipc_types::CommandStatus::StaleRequest {
+                stale += 1;
+            }
+            if c.left_m_s != 0.0 || c.right_m_s != 0.0 {
+                moving += 1;
+            }
+        }
+        stale >= 20
+    });
+    assert!(stale >= 20, "{stale} stale-request commands");
+    assert_eq!(moving, 0, "commands that move the wheels without a planner");
+    drop((commands, bus));
+    assert!(set.stop(Duration::from_secs(10)));
+    assert!(set.stop_companions(Duration::from_secs(5)));
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
     set.assert_no_shm_left();
 }

@@ -58,6 +58,7 @@ pub mod baseline;
 pub mod config;
 pub mod crossing;
 pub mod drive;
+pub mod filter;
 pub mod fuzzy;
 pub mod geometry;
 pub mod odometry;

@@ -38,6 +38,11 @@ pub struct ControllerConfig {
     pub supervisor: SupervisorConfig,
     /// The crossing check (beyond ALGORITHM.md; see [`crate::crossing`]).
     pub crossing: CrossingConfig,
+    /// Follow the route, or limit an outside planner's velocity (the
+    /// service set only; see [`crate::filter`]).
+    pub mode: crate::filter::ControllerMode,
+    /// The filter mode's settings.
+    pub filter: crate::filter::FilterConfig,
 }
 
 impl ControllerConfig {
@@ -47,7 +52,8 @@ impl ControllerConfig {
         self.fuzzy.validate(&format!("{prefix}fuzzy."))?;
         self.steering.validate(&format!("{prefix}steering."))?;
         self.supervisor.validate(&format!("{prefix}supervisor."))?;
-        self.crossing.validate(&format!("{prefix}crossing."))
+        self.crossing.validate(&format!("{prefix}crossing."))?;
+        self.filter.validate(&format!("{prefix}filter."))
     }
 
     /// The velocity stage's configuration: loads the rule base, with a

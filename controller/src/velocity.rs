@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, InvalidValue, check_positive};
 use crate::crossing::{Crossing, CrossingConfig};
+use crate::filter::{Motion, limit_request};
 use crate::fuzzy::{Aggregation, AndOperator, Evaluation, FuzzyEngine};
 use crate::geometry::{Pose2, RobotState};
 use crate::path::PathFollower;
@@ -212,37 +213,13 @@ impl VelocityController {
         robot: &RobotState,
         out: &mut VelocityCommand,
     ) {
-        out.header.origin_scan_seq = perception.header.origin_scan_seq;
-        out.header.origin_scan_time_ns = perception.header.origin_scan_time_ns;
-        out.distance_mm = perception.major.distance_mm;
-        out.closing_mm_s = perception.major.closing_mm_s;
-        out.v_cap_m_s = f64::INFINITY;
-        out.capped = 0;
-        out.waypoint_index = self.path.next_index() as u32;
-
-        let status = match perception.perception_status() {
-            PerceptionStatus::Ok => None,
-            PerceptionStatus::Stale => Some(CommandStatus::StalePerception),
-            PerceptionStatus::Fault => Some(CommandStatus::Fault),
+        let scan_pose = match self.check_inputs(perception, robot, out) {
+            Ok(scan_pose) => scan_pose,
+            Err(status) => {
+                self.hold(out, status);
+                return;
+            }
         };
-        let scan_pose = Pose2::new(
-            perception.robot_x_m,
-            perception.robot_y_m,
-            perception.robot_yaw_rad,
-        );
-        let status = status
-            .or_else(|| {
-                (!robot.is_finite() || !scan_pose.is_finite()).then_some(CommandStatus::Fault)
-            })
-            .or_else(|| {
-                self.supervisor
-                    .sensor_blocked(perception)
-                    .then_some(CommandStatus::SensorBlocked)
-            });
-        if let Some(status) = status {
-            self.hold(out, status);
-            return;
-        }
 
         let Some(waypoint) = self.path.advance(robot.pose.position()) else {
             self.hold(out, CommandStatus::GoalReached);
@@ -250,20 +227,9 @@ impl VelocityController {
         };
         out.waypoint_index = self.path.next_index() as u32;
 
-        let fuzzy_output = self.engine.evaluate(
-            &[perception.major.distance_mm, perception.major.closing_mm_s],
-            &mut self.evaluation,
-        );
-        self.write_memberships(out);
-        let v_fuzzy = self.speed_scale * fuzzy_output;
-        out.fuzzy_output = fuzzy_output;
-        out.v_fuzzy_m_s = v_fuzzy;
+        let v_fuzzy = self.speed_law(perception, robot, &scan_pose, out);
         let tracks = perception.tracks();
         let time_s = perception.header.origin_scan_time_ns as f64 * 1e-9;
-        self.traffic.update(tracks, time_s);
-        self.supervisor.update(tracks, &self.traffic);
-        self.supervisor
-            .update_scan(&perception.free_space, &scan_pose, robot.pose.position());
         // A detour round the lanes in the way, if one pays (else the waypoint).
         let waypoint = self.route.target(
             robot.pose.position(),
@@ -352,6 +318,131 @@ impl VelocityController {
         out.phi_err_rad = wheels.phi_err_rad;
         out.left_m_s = wheels.left_m_s;
         out.right_m_s = wheels.right_m_s;
+    }
+
+    /// Collision-monitor mode (see [`crate::filter`]): one cycle that
+    /// passes `request` (the outside planner's velocity, `None` when it is
+    /// stale) on limited by the fuzzy speed law and the supervisor, with
+    /// the same perception checks and supervisor as [`Self::step`]. Writes
+    /// every field of `out` except `header.seq` and
+    /// `header.publish_time_ns`; the target is the request's arc end one
+    /// second ahead, for the record.
+    pub fn filter_step(
+        &mut self,
+        perception: &TrackedObstacles,
+        robot: &RobotState,
+        request: Option<Motion>,
+        out: &mut VelocityCommand,
+    ) {
+        let scan_pose = match self.check_inputs(perception, robot, out) {
+            Ok(scan_pose) => scan_pose,
+            Err(status) => {
+                self.hold(out, status);
+                return;
+            }
+        };
+        let v_fuzzy = self.speed_law(perception, robot, &scan_pose, out);
+        let Some(request) = request else {
+            self.stop(out, CommandStatus::StaleRequest);
+            return;
+        };
+        let v_limit = self.robot.max_wheel_speed_m_s;
+        let v_law = v_fuzzy.min(v_limit).max(0.0);
+        let v_cap = self.supervisor.cap(robot, perception.tracks(), v_law);
+        out.v_cap_m_s = v_cap;
+        let Some(limited) = limit_request(request, v_law.min(v_cap), &self.robot) else {
+            self.stop(out, CommandStatus::Fault);
+            return;
+        };
+        let (left_m_s, right_m_s) = limited.wheels(self.robot.wheel_base_m);
+        let wheels = WheelCommand {
+            phi_err_rad: 0.0,
+            left_m_s,
+            right_m_s,
+        };
+        let (wheels, v_safe) = self.safe_wheels(robot, wheels, limited.v_m_s);
+        if v_safe != limited.v_m_s {
+            out.v_cap_m_s = out.v_cap_m_s.min(v_safe.abs());
+        }
+        let pose = robot.pose;
+        out.capped = u32::from(v_safe.abs() < request.v_m_s.abs());
+        out.status = CommandStatus::Drive as u32;
+        out.target_kind = TargetKind::None as u32;
+        out.target_x_m = pose.x_m + v_safe * pose.yaw_rad.cos();
+        out.target_y_m = pose.y_m + v_safe * pose.yaw_rad.sin();
+        out.v_wmr_m_s = v_safe;
+        out.phi_err_rad = 0.0;
+        out.left_m_s = wheels.left_m_s;
+        out.right_m_s = wheels.right_m_s;
+    }
+
+    /// The per-cycle fields both modes write first, and the checks of
+    /// their inputs: the scan pose when perception and state are usable,
+    /// else the status to hold with.
+    fn check_inputs(
+        &mut self,
+        perception: &TrackedObstacles,
+        robot: &RobotState,
+        out: &mut VelocityCommand,
+    ) -> Result<Pose2, CommandStatus> {
+        out.header.origin_scan_seq = perception.header.origin_scan_seq;
+        out.header.origin_scan_time_ns = perception.header.origin_scan_time_ns;
+        out.distance_mm = perception.major.distance_mm;
+        out.closing_mm_s = perception.major.closing_mm_s;
+        out.v_cap_m_s = f64::INFINITY;
+        out.capped = 0;
+        out.waypoint_index = self.path.next_index() as u32;
+
+        let status = match perception.perception_status() {
+            PerceptionStatus::Ok => None,
+            PerceptionStatus::Stale => Some(CommandStatus::StalePerception),
+            PerceptionStatus::Fault => Some(CommandStatus::Fault),
+        };
+        let scan_pose = Pose2::new(
+            perception.robot_x_m,
+            perception.robot_y_m,
+            perception.robot_yaw_rad,
+        );
+        let status = status
+            .or_else(|| {
+                (!robot.is_finite() || !scan_pose.is_finite()).then_some(CommandStatus::Fault)
+            })
+            .or_else(|| {
+                self.supervisor
+                    .sensor_blocked(perception)
+                    .then_some(CommandStatus::SensorBlocked)
+            });
+        match status {
+            Some(status) => Err(status),
+            None => Ok(scan_pose),
+        }
+    }
+
+    /// The fuzzy speed law on the major obstacle (memberships and output
+    /// written to `out`), and the lanes and supervisor brought up to this
+    /// perception; the law's speed, m/s.
+    fn speed_law(
+        &mut self,
+        perception: &TrackedObstacles,
+        robot: &RobotState,
+        scan_pose: &Pose2,
+        out: &mut VelocityCommand,
+    ) -> f64 {
+        let fuzzy_output = self.engine.evaluate(
+            &[perception.major.distance_mm, perception.major.closing_mm_s],
+            &mut self.evaluation,
+        );
+        self.write_memberships(out);
+        let v_fuzzy = self.speed_scale * fuzzy_output;
+        out.fuzzy_output = fuzzy_output;
+        out.v_fuzzy_m_s = v_fuzzy;
+        let tracks = perception.tracks();
+        let time_s = perception.header.origin_scan_time_ns as f64 * 1e-9;
+        self.traffic.update(tracks, time_s);
+        self.supervisor.update(tracks, &self.traffic);
+        self.supervisor
+            .update_scan(&perception.free_space, scan_pose, robot.pose.position());
+        v_fuzzy
     }
 
     /// `wheels` (for the centre speed `v_wmr_m_s`) scaled down together,

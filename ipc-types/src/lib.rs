@@ -398,6 +398,9 @@ pub enum CommandStatus {
     /// Too many beams read closer than the sensor can measure: something
     /// covers it; holding.
     SensorBlocked = 6,
+    /// Filter mode: no fresh velocity request from the outside planner
+    /// (older than `controller.filter.input_timeout_ms`, or none yet); holding.
+    StaleRequest = 7,
 }
 
 impl CommandStatus {
@@ -410,6 +413,7 @@ impl CommandStatus {
             3 => Self::StaleOdometry,
             4 => Self::Blocked,
             6 => Self::SensorBlocked,
+            7 => Self::StaleRequest,
             _ => Self::Fault,
         }
     }
@@ -573,6 +577,23 @@ pub struct WheelSpeeds {
     pub right_m_s: f64,
 }
 
+/// A velocity an outside planner asks for (filter mode,
+/// `controller.mode = "filter"`), as the `ros2` lidar driver received it on
+/// its ROS topic: the fuzzy controller passes it on limited.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Zeroable, Pod)]
+#[type_name("dodger::PlannerRequest")]
+pub struct PlannerRequest {
+    /// Common header (no scan origin: the request comes from outside).
+    pub header: Header,
+    /// When the request arrived, monotonic ns: its age decides staleness.
+    pub received_ns: u64,
+    /// Forward speed asked for, m/s (REP-103: x forward).
+    pub v_m_s: f64,
+    /// Yaw rate asked for, rad/s (counter-clockwise positive).
+    pub omega_rad_s: f64,
+}
+
 /// The simulated world's own account of the episode (sim driver only): the
 /// truth the robot does not see, for the launcher's summary and tests.
 #[repr(C)]
@@ -702,4 +723,5 @@ impl_message!(
     WheelSpeeds,
     StageTiming,
     SimStatus,
+    PlannerRequest,
 );

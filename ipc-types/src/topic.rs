@@ -14,6 +14,9 @@ pub const ODOM: &str = "odom";
 pub const OBSTACLES: &str = "obstacles";
 /// [`crate::VelocityCommand`], published by the fuzzy controller.
 pub const CMD: &str = "cmd";
+/// [`crate::PlannerRequest`], published by the `ros2` lidar driver in
+/// filter mode, read by the fuzzy controller.
+pub const CMD_IN: &str = "cmd_in";
 /// [`crate::ActuatorState`], published by the actuator.
 pub const ACTUATOR: &str = "actuator";
 /// [`crate::StageTiming`], published by every service once per cycle.

@@ -346,6 +346,15 @@ impl Scenario {
         self.robot.validate("robot.")?;
         self.lidar.validate("lidar.")?;
         self.controller.validate("controller.")?;
+        if self.controller.mode != controller::filter::ControllerMode::Route {
+            // Lockstep has no outside planner to take velocities from.
+            return Err(InvalidValue::new(
+                "controller.",
+                "mode",
+                "\"filter\"",
+                "\"route\" in a scenario (the filter mode limits an outside planner's commands: the service set with the ros2 driver)",
+            ));
+        }
         let scan_period_s = 1.0 / self.lidar.rate_hz;
         // At least a microsecond, so that sim time in whole ns stays accurate.
         if !(self.physics_dt_s >= 1.0e-6 && self.physics_dt_s <= scan_period_s) {

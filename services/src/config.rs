@@ -622,6 +622,9 @@ impl Service {
                 | DriverKind::Ros2 => vec![],
             },
             Service::Tracker => vec![topic::SCAN, topic::ODOM],
+            Service::FuzzyController if config.filter_mode() => {
+                vec![topic::OBSTACLES, topic::ODOM, topic::CMD_IN]
+            }
             Service::FuzzyController => vec![topic::OBSTACLES, topic::ODOM],
             Service::Actuator => match config.actuator.backend {
                 BackendKind::Sim => vec![topic::CMD, topic::SIM_WHEEL_STATE],
@@ -647,6 +650,9 @@ impl Service {
                 ],
                 DriverKind::Replay => vec![topic::SCAN, topic::ODOM, topic::SIM_STATUS],
                 DriverKind::Rplidar | DriverKind::Hokuyo => vec![topic::SCAN],
+                DriverKind::Ros2 if config.filter_mode() => {
+                    vec![topic::SCAN, topic::ODOM, topic::CMD_IN]
+                }
                 DriverKind::Ros2 => vec![topic::SCAN, topic::ODOM],
             },
             Service::Tracker => vec![topic::OBSTACLES],
@@ -720,6 +726,7 @@ impl ServiceConfig {
             return Err(InvalidValue::new("", "path", "[]", "at least one waypoint"));
         }
         self.controller.validate("controller.")?;
+        ros2::validate_filter_mode(self.controller.mode, self.lidar.driver == DriverKind::Ros2)?;
         for (name, rt) in [
             ("lidar", &self.realtime.lidar),
             ("tracker", &self.realtime.tracker),
@@ -754,6 +761,12 @@ impl ServiceConfig {
             ));
         }
         self.check_wiring()
+    }
+
+    /// Whether the fuzzy controller limits an outside planner's velocity
+    /// (`controller.mode = "filter"`) instead of following the route.
+    pub fn filter_mode(&self) -> bool {
+        self.controller.mode == controller::filter::ControllerMode::Filter
     }
 
     /// Whether the set drives the simulated world of `lidar.scenario`: the

@@ -11,6 +11,11 @@
 //! [`services::drivers::sim::MOTOR_TIMEOUT_NS`]. With `--malformed-every N`
 //! every N-th scan is replaced by a malformed one (no beams, all NaN, a
 //! wrong angle increment, in turn), for the tests of the driver's checks.
+//!
+//! With `--cmd-vel-in V` it is also the outside planner of filter mode: it
+//! publishes a constant `geometry_msgs/Twist` of `V` m/s straight ahead on
+//! `/cmd_vel_in` every [`PLANNER_PERIOD_NS`], as a planner or joystick
+//! would.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -35,6 +40,10 @@ use services::drivers::sim::SimWorld;
 /// Odometry is published at most this often, ns (a base's usual 50 Hz).
 const ODOMETRY_PERIOD_NS: u64 = 20_000_000;
 
+/// The planner's velocity goes out this often, ns (20 Hz, as Nav2's
+/// controller server sends).
+pub const PLANNER_PERIOD_NS: u64 = 50_000_000;
+
 /// `dodger emulate ros2`
 #[derive(Debug, Args)]
 pub struct EmulateRos2Args {
@@ -47,6 +56,10 @@ pub struct EmulateRos2Args {
     /// Replace every N-th scan by a malformed one (0: never).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub malformed_every: u64,
+    /// Also be a planner sending this forward speed on `/cmd_vel_in`, m/s
+    /// (the set's filter mode).
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    pub cmd_vel_in: Option<f64>,
 }
 
 /// Now on the system clock, as a ROS 2 driver stamps.
@@ -102,6 +115,14 @@ pub fn ros2(args: &EmulateRos2Args) -> Result<()> {
     let scans_out = node.publisher::<RosScan>("/scan", &qos::sensor_data())?;
     let odometry_out = node.publisher::<RosOdometry>("/odom", &qos::commands())?;
     let cmd_vel = node.subscription::<Twist>("/cmd_vel", &qos::commands())?;
+    let planner = match args.cmd_vel_in {
+        Some(v) if v.is_finite() => {
+            Some((node.publisher::<Twist>("/cmd_vel_in", &qos::commands())?, v))
+        }
+        Some(v) => anyhow::bail!("--cmd-vel-in {v}: allowed is a finite speed, m/s"),
+        None => None,
+    };
+    let mut last_planner_ns = 0;
     tracing::info!(
         domain = node.domain_id(),
         scenario = %scenario.name,
@@ -117,6 +138,14 @@ pub fn ros2(args: &EmulateRos2Args) -> Result<()> {
     let half_base = 0.5 * robot.wheel_base_m;
     while !termination.requested() {
         let now = monotonic_ns();
+        if let Some((publisher, v)) = &planner
+            && now.saturating_sub(last_planner_ns) >= PLANNER_PERIOD_NS
+        {
+            last_planner_ns = now;
+            if publisher.publish(Twist::planar(*v, 0.0)).is_err() {
+                tracing::warn!("a planner velocity could not be written");
+            }
+        }
         while let Ok(Some((twist, _))) = cmd_vel.take() {
             velocity = Some((twist, now));
         }

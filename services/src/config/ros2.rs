@@ -24,6 +24,9 @@ pub struct LidarRos2Config {
     /// A change of a publisher's clock offset beyond this is a clock jump,
     /// ms.
     pub clock_jump_ms: f64,
+    /// The `geometry_msgs/Twist` topic an outside planner sends its
+    /// velocity on, read in filter mode (`controller.mode = "filter"`).
+    pub cmd_vel_in_topic: String,
 }
 
 impl Default for LidarRos2Config {
@@ -35,6 +38,7 @@ impl Default for LidarRos2Config {
             odom_frame: "odom".into(),
             base_frame: "base_link".into(),
             clock_jump_ms: 500.0,
+            cmd_vel_in_topic: "/cmd_vel_in".into(),
         }
     }
 }
@@ -47,6 +51,7 @@ impl LidarRos2Config {
         check_frame(prefix, "laser_frame", &self.laser_frame)?;
         check_frame(prefix, "odom_frame", &self.odom_frame)?;
         check_frame(prefix, "base_frame", &self.base_frame)?;
+        check_topic(prefix, "cmd_vel_in_topic", &self.cmd_vel_in_topic)?;
         check_range(prefix, "clock_jump_ms", self.clock_jump_ms, 10.0, 60_000.0)
     }
 }
@@ -80,6 +85,25 @@ impl ActuatorRos2Config {
         check_topic(prefix, "topic", &self.topic)?;
         check_frame(prefix, "frame_id", &self.frame_id)
     }
+}
+
+/// Filter mode takes the outside planner's velocity from ROS 2: it needs
+/// the `ros2` lidar driver, whose node forwards it (`mode` is the
+/// `controller.mode` in use, `driver_is_ros2` whether `lidar.driver` is
+/// `"ros2"`).
+pub fn validate_filter_mode(
+    mode: controller::filter::ControllerMode,
+    driver_is_ros2: bool,
+) -> Result<(), InvalidValue> {
+    if mode == controller::filter::ControllerMode::Filter && !driver_is_ros2 {
+        return Err(InvalidValue::new(
+            "controller.",
+            "mode",
+            "\"filter\"",
+            "\"route\" unless lidar.driver = \"ros2\" (the filter mode's planner velocity comes in on lidar.ros2.cmd_vel_in_topic)",
+        ));
+    }
+    Ok(())
 }
 
 /// Checks `ROS_DOMAIN_ID` of this process's environment, which the DDS

@@ -12,12 +12,20 @@
 //! logged and dropped; beams beyond the `scan` topic's capacity are
 //! truncated and counted.
 //!
+//! In filter mode it also reads the outside planner's velocity
+//! (`geometry_msgs/Twist` on `lidar.ros2.cmd_vel_in_topic`, the commands'
+//! QoS) and forwards each as a [`PlannerRequest`] on `cmd_in`, stamped with
+//! its arrival: this node is the set's one ROS 2 reader, so the fuzzy
+//! controller stays free of DDS. A request that is not finite is counted
+//! and dropped.
+//!
 //! A lost peer is no scans: the tracker's input deadline then reports
 //! stale perception and the wheels stop, as with any dead lidar.
 
-use ipc_types::{LaserScan, Odometry, topic};
+use ipc_types::{LaserScan, Odometry, PlannerRequest, topic};
 use lidar_drivers::grid::BeamMasks;
 use ros2_client::Subscription;
+use ros2_link::msgs::geometry::Twist;
 use ros2_link::msgs::nav::Odometry as RosOdometry;
 use ros2_link::msgs::sensor::LaserScan as RosScan;
 use ros2_link::node::{RosNode, domain_id_from_env};
@@ -38,6 +46,7 @@ const TICK_NS: u64 = 50_000_000;
 const MAX_TAKES: usize = 32;
 const SCANS: usize = 1;
 const ODOMETRY: usize = 2;
+const REQUESTS: usize = 3;
 
 /// What the driver refused, by kind.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -52,6 +61,8 @@ pub struct RefusedCounts {
     pub undecodable: u64,
     /// Header stamps before the epoch or with a nanosecond field >= 1e9.
     pub bad_stamps: u64,
+    /// Planner velocities (filter mode) that are not finite.
+    pub bad_requests: u64,
 }
 
 impl RefusedCounts {
@@ -61,6 +72,7 @@ impl RefusedCounts {
             + self.bad_odometry
             + self.undecodable
             + self.bad_stamps
+            + self.bad_requests
     }
 }
 
@@ -70,6 +82,8 @@ pub struct Ros2Driver {
     scans_in: Subscription<RosScan>,
     odometry_in: Subscription<RosOdometry>,
     odometry: TopicPublisher<Odometry>,
+    /// Filter mode: the planner's velocity in, and out on `cmd_in`.
+    requests: Option<(Subscription<Twist>, TopicPublisher<PlannerRequest>)>,
     laser_frame: String,
     odom_frame: String,
     base_frame: String,
@@ -85,8 +99,13 @@ pub struct Ros2Driver {
 
 impl Ros2Driver {
     /// Joins the domain of `ROS_DOMAIN_ID` as the node `dodger_lidar` and
-    /// subscribes to the configured topics.
-    pub fn new(config: &LidarConfig, bus: &Bus) -> Result<Self, StageError> {
+    /// subscribes to the configured topics; with `forward_requests` (filter
+    /// mode) to the planner's velocity too.
+    pub fn new(
+        config: &LidarConfig,
+        bus: &Bus,
+        forward_requests: bool,
+    ) -> Result<Self, StageError> {
         let ros = &config.ros2;
         let mut node = RosNode::new("dodger_lidar", domain_id_from_env()?)?;
         let mut scans_in = node.subscription::<RosScan>(&ros.topic, &qos::sensor_data())?;
@@ -99,10 +118,20 @@ impl Ros2Driver {
         readiness
             .register(&mut odometry_in, ODOMETRY)
             .map_err(ros2_link::node::LinkError::from)?;
+        let requests = if forward_requests {
+            let mut reader = node.subscription::<Twist>(&ros.cmd_vel_in_topic, &qos::commands())?;
+            readiness
+                .register(&mut reader, REQUESTS)
+                .map_err(ros2_link::node::LinkError::from)?;
+            Some((reader, bus.publisher(topic::CMD_IN)?))
+        } else {
+            None
+        };
         tracing::info!(
             domain = node.domain_id(),
             scans = %ros.topic,
             odometry = %ros.odom_topic,
+            requests = forward_requests.then_some(ros.cmd_vel_in_topic.as_str()),
             "ROS 2 node up"
         );
         let jump_ns = (ros.clock_jump_ms * 1e6) as u64;
@@ -111,6 +140,7 @@ impl Ros2Driver {
             scans_in,
             odometry_in,
             odometry: bus.publisher(topic::ODOM)?,
+            requests,
             laser_frame: ros.laser_frame.clone(),
             odom_frame: ros.odom_frame.clone(),
             base_frame: ros.base_frame.clone(),
@@ -143,6 +173,7 @@ impl Ros2Driver {
                 Err(_) => self.refused.undecodable += 1,
             }
         }
+        self.forward_requests()?;
         let mut outcome = TickOutcome::default();
         for _ in 0..MAX_TAKES {
             match self.scans_in.take() {
@@ -215,6 +246,33 @@ impl Ros2Driver {
         self.seq += 1;
         outcome.scan = Some((seq, origin_ns));
         outcome.truncated_beams += truncated;
+        Ok(())
+    }
+
+    /// Forwards the planner's velocities received since the last call.
+    fn forward_requests(&mut self) -> Result<(), StageError> {
+        let Some((reader, out)) = &mut self.requests else {
+            return Ok(());
+        };
+        for _ in 0..MAX_TAKES {
+            match reader.take() {
+                Ok(Some((twist, _))) => {
+                    let (v, omega) = (twist.linear.x, twist.angular.z);
+                    if !v.is_finite() || !omega.is_finite() {
+                        self.refused.bad_requests += 1;
+                        continue;
+                    }
+                    let received_ns = monotonic_ns();
+                    out.publish(|r| {
+                        r.received_ns = received_ns;
+                        r.v_m_s = v;
+                        r.omega_rad_s = omega;
+                    })?;
+                }
+                Ok(None) => break,
+                Err(_) => self.refused.undecodable += 1,
+            }
+        }
         Ok(())
     }
 

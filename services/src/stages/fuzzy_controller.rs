@@ -3,11 +3,21 @@
 //! [`VelocityController::step`] into the command; an obstacle list overdue,
 //! or odometry older than `odometry_timeout_ms`, makes it command zero
 //! speed.
+//!
+//! In filter mode (`controller.mode = "filter"`) it also reads the outside
+//! planner's requests (`cmd_in`, which the `ros2` lidar driver forwards
+//! from its ROS topic), keeps the newest, and passes it on limited
+//! ([`VelocityController::filter_step`]); a request older than
+//! `controller.filter.input_timeout_ms` is a stop.
 
+use controller::filter::{ControllerMode, Motion, fresh_request};
 use controller::velocity::VelocityController;
-use ipc_types::{CommandStatus, Odometry, TrackedObstacles, VelocityCommand, topic};
+use ipc_types::{
+    CommandStatus, Odometry, PlannerRequest, TrackedObstacles, VelocityCommand, topic,
+};
 
-use runtime::clock::s_to_ns;
+use runtime::clock::{monotonic_ns, s_to_ns};
+use runtime::ipc::{Bus, TopicSubscriber};
 
 use super::input_driven::{self, InputDriven};
 use super::{controller_plan, robot_params};
@@ -30,6 +40,11 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
         controller: VelocityController::new(velocity, &plan.waypoints),
         history: OdometryHistory::default(),
         odometry_gap_ns: s_to_ns(config.timing.odometry_timeout_ms * 1e-3),
+        filter: (plan.config.mode == ControllerMode::Filter).then(|| Filter {
+            requests: None,
+            newest: None,
+            timeout_ns: plan.config.filter.input_timeout_ns(),
+        }),
     };
     input_driven::run(stage, config, log_drops)
 }
@@ -39,6 +54,38 @@ struct ControllerStage {
     controller: VelocityController,
     history: OdometryHistory,
     odometry_gap_ns: u64,
+    /// The outside planner's requests, in filter mode.
+    filter: Option<Filter>,
+}
+
+/// Filter mode's input: the newest request and when it arrived.
+struct Filter {
+    requests: Option<TopicSubscriber<PlannerRequest>>,
+    newest: Option<(Motion, u64)>,
+    timeout_ns: u64,
+}
+
+impl Filter {
+    /// Takes the requests received since the last cycle; the newest one if
+    /// it is fresh at `now_ns`.
+    fn request(&mut self, now_ns: u64) -> Option<Motion> {
+        if let Some(requests) = &mut self.requests {
+            match requests.latest() {
+                Ok(Some(sample)) => {
+                    let r = sample.message();
+                    let motion = Motion {
+                        v_m_s: r.v_m_s,
+                        omega_rad_s: r.omega_rad_s,
+                    };
+                    self.newest = Some((motion, r.received_ns));
+                }
+                Ok(None) => {}
+                // The newest request is kept; it goes stale if this lasts.
+                Err(e) => tracing::warn!("planner requests: {e}"),
+            }
+        }
+        fresh_request(self.newest, now_ns, self.timeout_ns)
+    }
 }
 
 impl InputDriven for ControllerStage {
@@ -60,7 +107,13 @@ impl InputDriven for ControllerStage {
             .history
             .state_at(list.header.origin_scan_time_ns, self.odometry_gap_ns)
         {
-            Some(state) => self.controller.step(list, &state, out),
+            Some(state) => match &mut self.filter {
+                None => self.controller.step(list, &state, out),
+                Some(filter) => {
+                    let request = filter.request(monotonic_ns());
+                    self.controller.filter_step(list, &state, request, out);
+                }
+            },
             None => hold(out, list, CommandStatus::StaleOdometry),
         }
         0
@@ -73,6 +126,13 @@ impl InputDriven for ControllerStage {
 
     fn input_period_ns(&self) -> u64 {
         s_to_ns(SCAN_PERIOD_S)
+    }
+
+    fn open_inputs(&mut self, bus: &Bus) -> Result<(), StageError> {
+        if let Some(filter) = &mut self.filter {
+            filter.requests = Some(bus.subscriber(topic::CMD_IN)?);
+        }
+        Ok(())
     }
 }
 

@@ -10,6 +10,7 @@
 
 use ipc_types::{Message, Odometry, topic};
 use runtime::clock::monotonic_ns;
+use runtime::ipc::Bus;
 use runtime::ticker::Deadline;
 use runtime::waiter::Wake;
 
@@ -43,6 +44,11 @@ pub trait InputDriven {
     /// The period the input comes at, ns (learnt from the inputs where they
     /// carry it).
     fn input_period_ns(&self) -> u64;
+    /// Subscribes to the stage's own further inputs on `bus`, which it
+    /// drains itself in [`InputDriven::on_input`] (none by default).
+    fn open_inputs(&mut self, _bus: &Bus) -> Result<(), StageError> {
+        Ok(())
+    }
 }
 
 /// Runs `stage` until SIGINT or SIGTERM.
@@ -55,6 +61,7 @@ pub fn run<S: InputDriven>(
     let mut inputs = rt.bus.subscriber::<S::Input>(S::INPUT_TOPIC)?;
     let mut odometry = rt.bus.subscriber::<Odometry>(topic::ODOM)?;
     let mut outputs = rt.bus.publisher::<S::Output>(S::OUTPUT_TOPIC)?;
+    stage.open_inputs(&rt.bus)?;
     let mut deadline = Deadline::new()?;
     rt.waiter.watch(inputs.listener(), INPUT)?;
     rt.waiter.watch(&deadline, DEADLINE)?;

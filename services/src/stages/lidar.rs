@@ -48,7 +48,11 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
             &config.lidar,
             config.timing.input_deadline_scans,
         )?),
-        DriverKind::Ros2 => Box::new(Ros2Driver::new(&config.lidar, &rt.bus)?),
+        DriverKind::Ros2 => Box::new(Ros2Driver::new(
+            &config.lidar,
+            &rt.bus,
+            config.filter_mode(),
+        )?),
     };
     rt.stats = runtime::cycle::CycleStats::new(Service::Lidar.id(), driver.tick_period_ns());
     let mut scans = rt.bus.publisher::<LaserScan>(topic::SCAN)?;
