@@ -302,7 +302,8 @@ pub struct RunArgs {
 /// `dodger service`
 #[derive(Debug, Args)]
 pub struct ServiceArgs {
-    /// The process: lidar, tracker, fuzzy-controller, actuator or monitor.
+    /// The process: lidar, tracker, fuzzy-controller, actuator, monitor or
+    /// bridge.
     pub name: String,
     /// The configuration file.
     #[arg(long, value_name = "F")]

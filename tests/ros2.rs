@@ -289,3 +289,150 @@ fn filter_mode_stops_when_the_planner_falls_silent() {
     assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
     set.assert_no_shm_left();
 }
+
+/// `dodger up` over ROS 2 with the bridge on.
+fn start_with_bridge(set: &mut TestSet) {
+    set.spawn(&[&ROS_UP[..], &["--set", "bridge.enabled=true"][..]].concat());
+}
+
+#[test]
+fn the_bridge_shows_every_track_as_a_marker_with_the_speed_decision_and_diagnostics() {
+    use ros2_link::msgs::diagnostic::DiagnosticArray;
+    use ros2_link::msgs::std_msgs::StringMessage;
+    use ros2_link::msgs::visualization::MarkerArray;
+    use std::collections::BTreeSet;
+
+    let (mut set, domain) = ros_set("ros2markers");
+    emulated_robot(&mut set, &[]);
+    start_with_bridge(&mut set);
+    let mut node = RosNode::new("test_rviz", domain).expect("node");
+    let markers = node
+        .subscription::<MarkerArray>("/dodger/tracks", &qos::commands())
+        .expect("markers");
+    let decisions = node
+        .subscription::<StringMessage>("/dodger/speed_decision", &qos::commands())
+        .expect("decisions");
+    let diagnostics = node
+        .subscription::<DiagnosticArray>("/diagnostics", &qos::commands())
+        .expect("diagnostics");
+    let bus = Bus::open(&set.prefix, "test").expect("bus");
+    let mut obstacles = bus
+        .subscriber::<TrackedObstacles>(topic::OBSTACLES)
+        .expect("obstacles");
+
+    let mut lists: Vec<BTreeSet<u32>> = Vec::new();
+    let mut arrays: Vec<(BTreeSet<u32>, bool)> = Vec::new();
+    let (mut reasons, mut latency_rows) = (BTreeSet::new(), 0);
+    wait_until(Duration::from_secs(25), || {
+        while let Ok(Some(list)) = obstacles.receive() {
+            lists.push(list.message().tracks().iter().map(|t| t.id).collect());
+        }
+        while let Ok(Some((array, _))) = markers.take() {
+            let discs = array.markers.iter().filter(|m| m.ns == "dodger_tracks");
+            let major = discs.clone().any(|m| m.color.r == 1.0 && m.color.g < 0.2);
+            arrays.push((discs.map(|m| m.id as u32).collect(), major));
+        }
+        while let Ok(Some((decision, _))) = decisions.take() {
+            let json: serde_json::Value =
+                serde_json::from_str(&decision.data).expect("the decision is JSON");
+            assert!(json["v_fuzzy_m_s"].is_number(), "{json}");
+            reasons.insert(json["reason"].as_str().expect("a reason").to_string());
+        }
+        while let Ok(Some((array, _))) = diagnostics.take() {
+            latency_rows += array
+                .status
+                .iter()
+                .filter(|s| s.name.contains("sensor-to-actuator"))
+                .count();
+        }
+        arrays.len() >= 100 && latency_rows > 0 && reasons.len() >= 2
+    });
+    let matching = arrays.iter().filter(|(ids, _)| lists.contains(ids)).count();
+    assert!(
+        arrays.len() >= 100 && matching * 10 >= arrays.len() * 9,
+        "{matching} of {} marker arrays have a disc per track of some obstacle list ({} lists)",
+        arrays.len(),
+        lists.len()
+    );
+    assert!(
+        arrays.iter().any(|(ids, major)| !ids.is_empty() && *major),
+        "no major obstacle highlighted"
+    );
+    assert!(reasons.contains("fuzzy"), "reasons {reasons:?}");
+    assert!(latency_rows > 0, "no sensor-to-actuator diagnostics");
+    drop((obstacles, bus));
+    assert!(set.stop(Duration::from_secs(10)));
+    assert!(set.stop_companions(Duration::from_secs(5)));
+    assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
+    set.assert_no_shm_left();
+}
+
+#[test]
+fn a_goal_sent_mid_run_makes_the_robot_go_there() {
+    use ipc_types::{CommandStatus, Odometry, RouteUpdate, VelocityCommand};
+    use ros2_link::msgs::geometry::PoseStamped;
+    use ros2_link::msgs::std_msgs::Header;
+
+    let (mut set, domain) = ros_set("ros2goal");
+    emulated_robot(&mut set, &[]);
+    start_with_bridge(&mut set);
+    let mut node = RosNode::new("test_rviz_goal", domain).expect("node");
+    let goals = node
+        .publisher::<PoseStamped>("/goal_pose", &qos::commands())
+        .expect("goal writer");
+    let bus = Bus::open(&set.prefix, "test").expect("bus");
+    let mut odometry = bus.subscriber::<Odometry>(topic::ODOM).expect("odom");
+    let mut routes = bus.subscriber::<RouteUpdate>(topic::ROUTE).expect("route");
+    let mut commands = bus.subscriber::<VelocityCommand>(topic::CMD).expect("cmd");
+    let mut position = (0.0, 0.0);
+    let mut furthest_x: f64 = 0.0;
+    let mut track = |odometry: &mut runtime::ipc::TopicSubscriber<Odometry>| {
+        while let Ok(Some(o)) = odometry.receive() {
+            position = (o.message().x_m, o.message().y_m);
+            furthest_x = furthest_x.max(position.0);
+        }
+        (position, furthest_x)
+    };
+    // The robot sets off for the configured goal, 6 m ahead.
+    assert!(
+        wait_until(Duration::from_secs(30), || track(&mut odometry).0.0 > 0.3),
+        "the robot did not set off"
+    );
+    // RViz's goal tool: one pose, behind and to the right of the walker's lane.
+    let goal = (1.5, -1.2);
+    let mut message = PoseStamped {
+        header: Header {
+            frame_id: "odom".into(),
+            ..Header::default()
+        },
+        ..PoseStamped::default()
+    };
+    message.pose.position.x = goal.0;
+    message.pose.position.y = goal.1;
+    let taken = wait_until(Duration::from_secs(10), || {
+        let _ = goals.publish(message.clone());
+        std::thread::sleep(Duration::from_millis(200));
+        matches!(routes.receive(), Ok(Some(r)) if r.message().waypoints() == [[goal.0, goal.1]])
+    });
+    assert!(taken, "the goal never became the route");
+    let mut reached = false;
+    wait_until(Duration::from_secs(30), || {
+        let ((x, y), _) = track(&mut odometry);
+        while let Ok(Some(c)) = commands.receive() {
+            reached |= c.message().command_status() == CommandStatus::GoalReached
+                && (x - goal.0).hypot(y - goal.1) < 0.3;
+        }
+        reached
+    });
+    let ((x, y), furthest) = track(&mut odometry);
+    assert!(reached, "not at the goal: at ({x:.2}, {y:.2})");
+    assert!(
+        furthest < 2.5,
+        "went on towards the old goal: x {furthest:.2}"
+    );
+    drop((odometry, routes, commands, bus));
+    assert!(set.stop(Duration::from_secs(10)));
+    assert!(set.stop_companions(Duration::from_secs(5)));
+    assert!(set.wait_for_no_processes(Duration::from_secs(5)).is_empty());
+    set.assert_no_shm_left();
+}

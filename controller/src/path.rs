@@ -30,6 +30,13 @@ impl PathFollower {
         self.next = 0;
     }
 
+    /// Makes room for routes of up to `waypoints` waypoints, so that
+    /// [`Self::set_path`] with one allocates nothing.
+    pub fn reserve(&mut self, waypoints: usize) {
+        self.waypoints
+            .reserve(waypoints.saturating_sub(self.waypoints.len()));
+    }
+
     /// Marks every waypoint within tolerance of `position` in turn as reached
     /// and returns the one to head for now, or `None` once the goal is reached.
     pub fn advance(&mut self, position: Point2<f64>) -> Option<Point2<f64>> {

@@ -178,6 +178,12 @@ impl VelocityController {
         &self.path
     }
 
+    /// Makes room for paths of up to `waypoints` waypoints (see
+    /// [`PathFollower::reserve`]).
+    pub fn reserve_path(&mut self, waypoints: usize) {
+        self.path.reserve(waypoints);
+    }
+
     /// Replaces the path (no allocation if it is no longer than before).
     pub fn set_path(&mut self, waypoints: &[Point2<f64>]) {
         self.path.set_path(waypoints);

@@ -55,3 +55,53 @@ fn the_pipeline_allocates_nothing_per_scan_after_warm_up() {
         assert!(moving_seen > 1000, "only {moving_seen} moving track-scans");
     }
 }
+
+#[test]
+fn the_filter_mode_and_a_route_replacement_allocate_nothing_after_warm_up() {
+    use controller::filter::Motion;
+    use controller::tracking::Tracker;
+    use controller::velocity::VelocityController;
+
+    let world = support::crowd(2048, 20);
+    let scans: Vec<_> = (0..200).map(|k| world.scan(k)).collect();
+    let config = ControllerConfig::default();
+    let robot = RobotParams::default();
+    let velocity = config
+        .velocity(robot, std::path::Path::new("."), "<test>")
+        .unwrap();
+    let mut tracker = Tracker::new(config.tracking.clone(), robot);
+    let mut controller = VelocityController::new(velocity, &[Point2::new(6.0, 0.5)]);
+    controller.reserve_path(ipc_types::MAX_ROUTE_WAYPOINTS);
+    let long_route: Vec<Point2<f64>> = (0..ipc_types::MAX_ROUTE_WAYPOINTS)
+        .map(|i| Point2::new(i as f64 * 0.1, 0.5))
+        .collect();
+    let mut obstacles = Box::new(TrackedObstacles::zeroed());
+    let mut command = Box::new(VelocityCommand::zeroed());
+    let request = Some(Motion {
+        v_m_s: 0.7,
+        omega_rad_s: 0.1,
+    });
+
+    let (warm_up, measured) = scans.split_at(20);
+    for (scan, state) in warm_up {
+        tracker.step(scan, state, &mut obstacles);
+        controller.filter_step(&obstacles, state, request, &mut command);
+        controller.step(&obstacles, state, &mut command);
+    }
+    let counted = allocation_counter::measure(|| {
+        for (k, (scan, state)) in measured.iter().enumerate() {
+            tracker.step(scan, state, &mut obstacles);
+            if k % 10 == 0 {
+                controller.set_path(&long_route[..(k % ipc_types::MAX_ROUTE_WAYPOINTS).max(1)]);
+            }
+            controller.filter_step(&obstacles, state, request, &mut command);
+            controller.step(&obstacles, state, &mut command);
+        }
+    });
+    assert_eq!(
+        counted.count_total,
+        0,
+        "allocated during {} steps",
+        measured.len()
+    );
+}

@@ -43,6 +43,8 @@ pub const MAX_TRACKS: usize = 64;
 pub const MAX_FUZZY_INPUTS: usize = 4;
 /// Most terms per fuzzy input, and most output terms, a [`VelocityCommand`] carries.
 pub const MAX_FUZZY_TERMS: usize = 8;
+/// Most waypoints a [`RouteUpdate`] holds; a longer route is thinned to fit.
+pub const MAX_ROUTE_WAYPOINTS: usize = 64;
 
 /// The fields every message starts with.
 #[repr(C)]
@@ -594,6 +596,30 @@ pub struct PlannerRequest {
     pub omega_rad_s: f64,
 }
 
+/// A route that replaces the one the fuzzy controller follows, from
+/// outside the set at run time (the bridge: a `nav_msgs/Path` or a goal
+/// pose), in the odometry frame; the last waypoint is the goal.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Zeroable, Pod)]
+#[type_name("dodger::RouteUpdate")]
+pub struct RouteUpdate {
+    /// Common header (no scan origin: the route comes from outside).
+    pub header: Header,
+    /// Waypoints held, 1 to [`MAX_ROUTE_WAYPOINTS`].
+    pub waypoint_count: u32,
+    /// Waypoints of the source left out to fit (thinned), 0 when none.
+    pub thinned: u32,
+    /// The waypoints, m: `[x, y]`.
+    pub waypoints_m: [[f64; 2]; MAX_ROUTE_WAYPOINTS],
+}
+
+impl RouteUpdate {
+    /// The waypoints held.
+    pub fn waypoints(&self) -> &[[f64; 2]] {
+        &self.waypoints_m[..(self.waypoint_count as usize).min(MAX_ROUTE_WAYPOINTS)]
+    }
+}
+
 /// The simulated world's own account of the episode (sim driver only): the
 /// truth the robot does not see, for the launcher's summary and tests.
 #[repr(C)]
@@ -724,4 +750,5 @@ impl_message!(
     StageTiming,
     SimStatus,
     PlannerRequest,
+    RouteUpdate,
 );

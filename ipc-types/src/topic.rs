@@ -17,6 +17,9 @@ pub const CMD: &str = "cmd";
 /// [`crate::PlannerRequest`], published by the `ros2` lidar driver in
 /// filter mode, read by the fuzzy controller.
 pub const CMD_IN: &str = "cmd_in";
+/// [`crate::RouteUpdate`], published by the bridge when a route or goal
+/// comes in over ROS 2, read by the fuzzy controller (route mode).
+pub const ROUTE: &str = "route";
 /// [`crate::ActuatorState`], published by the actuator.
 pub const ACTUATOR: &str = "actuator";
 /// [`crate::StageTiming`], published by every service once per cycle.

@@ -6,6 +6,9 @@
 //! |---|---|---|
 //! | `/scan`, `/odom` | in | sensor data: best effort, keep last 5, volatile |
 //! | `/cmd_vel` | out | default: reliable, keep last 10, volatile |
+//! | `/cmd_vel_in` (filter mode) | in | the same |
+//! | the bridge's markers, decision, `/diagnostics` | out | the same |
+//! | the bridge's path and `/goal_pose` | in | the same (RViz and Nav2 write them reliable) |
 //!
 //! A best-effort reader matches both reliable and best-effort writers, so
 //! subscribing with the sensor-data preset accepts any scan or odometry

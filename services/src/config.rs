@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use runtime::realtime::RealtimeConfig;
 
+pub mod bridge;
 pub mod ros2;
 
 /// Where the configuration file is looked for when none is given.
@@ -66,6 +67,8 @@ pub struct ServiceConfig {
     pub monitor: MonitorConfig,
     /// Faults injected on purpose, for tests and benchmarks.
     pub faults: FaultsConfig,
+    /// The optional ROS 2 bridge process.
+    pub bridge: bridge::BridgeConfig,
 }
 
 impl Default for ServiceConfig {
@@ -82,6 +85,7 @@ impl Default for ServiceConfig {
             launcher: LauncherConfig::default(),
             monitor: MonitorConfig::default(),
             faults: FaultsConfig::default(),
+            bridge: bridge::BridgeConfig::default(),
         }
     }
 }
@@ -625,6 +629,9 @@ impl Service {
             Service::FuzzyController if config.filter_mode() => {
                 vec![topic::OBSTACLES, topic::ODOM, topic::CMD_IN]
             }
+            Service::FuzzyController if config.bridge.enabled => {
+                vec![topic::OBSTACLES, topic::ODOM, topic::ROUTE]
+            }
             Service::FuzzyController => vec![topic::OBSTACLES, topic::ODOM],
             Service::Actuator => match config.actuator.backend {
                 BackendKind::Sim => vec![topic::CMD, topic::SIM_WHEEL_STATE],
@@ -727,6 +734,7 @@ impl ServiceConfig {
         }
         self.controller.validate("controller.")?;
         ros2::validate_filter_mode(self.controller.mode, self.lidar.driver == DriverKind::Ros2)?;
+        self.bridge.validate("bridge.")?;
         for (name, rt) in [
             ("lidar", &self.realtime.lidar),
             ("tracker", &self.realtime.tracker),
@@ -850,6 +858,10 @@ impl ServiceConfig {
         }
         if self.lidar.driver == DriverKind::Sim && self.actuator.backend.is_hardware() {
             topics.push(topic::SIM_WHEEL_CMD);
+        }
+        if self.bridge.enabled {
+            // The bridge, a companion process like the monitor.
+            topics.push(topic::ROUTE);
         }
         topics
     }

@@ -12,6 +12,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicU64;
 
 pub mod backends;
+pub mod bridge;
 pub mod config;
 pub mod drivers;
 pub mod inspect;

@@ -90,6 +90,12 @@ fn start(args: &SetArgs, mode: RunMode) -> Result<(RunSummary, Option<Report>)> 
             ],
         ));
     }
+    if config.bridge.enabled {
+        companions.push((
+            "bridge".to_string(),
+            vec!["service".into(), "bridge".into()],
+        ));
+    }
     // The monitor reads the same configuration file as the stages.
     let options = LaunchOptions {
         config,

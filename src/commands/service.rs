@@ -22,9 +22,13 @@ pub fn run(args: &ServiceArgs) -> Result<()> {
         }
         return Ok(());
     }
+    if args.name == "bridge" {
+        services::bridge::run(&config)?;
+        return Ok(());
+    }
     let Some(service) = Service::from_name(&args.name) else {
         bail!(
-            "unknown service `{}`: one of lidar, tracker, fuzzy-controller, actuator, monitor",
+            "unknown service `{}`: one of lidar, tracker, fuzzy-controller, actuator, monitor, bridge",
             args.name
         );
     };

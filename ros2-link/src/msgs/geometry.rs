@@ -81,6 +81,17 @@ pub struct Pose {
     pub orientation: Quaternion,
 }
 
+/// `geometry_msgs/PoseStamped`: a pose in `header.frame_id` (RViz's goal
+/// tool sends one on `/goal_pose`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PoseStamped {
+    /// When, and the pose's frame.
+    pub header: Header,
+    /// The pose.
+    pub pose: Pose,
+}
+ros_type!(PoseStamped, "geometry_msgs", "PoseStamped");
+
 /// `geometry_msgs/PoseWithCovariance`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct PoseWithCovariance {

@@ -5,10 +5,12 @@
 //! Each type's [`RosType::TYPE_NAME`] is its ROS name (`package`, `Type`).
 
 pub mod covariance;
+pub mod diagnostic;
 pub mod geometry;
 pub mod nav;
 pub mod sensor;
 pub mod std_msgs;
+pub mod visualization;
 
 /// A message type with its ROS 2 name.
 pub trait RosType: ros2_client::Message {

@@ -1,8 +1,8 @@
-//! `nav_msgs/Odometry`.
+//! `nav_msgs/Odometry` and `nav_msgs/Path`.
 
 use serde::{Deserialize, Serialize};
 
-use super::geometry::{PoseWithCovariance, TwistWithCovariance};
+use super::geometry::{PoseStamped, PoseWithCovariance, TwistWithCovariance};
 use super::ros_type;
 use super::std_msgs::Header;
 
@@ -20,3 +20,14 @@ pub struct Odometry {
     pub twist: TwistWithCovariance,
 }
 ros_type!(Odometry, "nav_msgs", "Odometry");
+
+/// `nav_msgs/Path`: poses in `header.frame_id`, the last one the goal (as
+/// Nav2's planner publishes on `/plan`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Path {
+    /// When, and the poses' frame.
+    pub header: Header,
+    /// The poses, in order.
+    pub poses: Vec<PoseStamped>,
+}
+ros_type!(Path, "nav_msgs", "Path");

@@ -31,3 +31,15 @@ pub struct LaserScan {
     pub intensities: Vec<f32>,
 }
 ros_type!(LaserScan, "sensor_msgs", "LaserScan");
+
+/// `sensor_msgs/CompressedImage` (here only as a field of
+/// [`super::visualization::Marker`], left empty).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressedImage {
+    /// When, and the camera's frame.
+    pub header: Header,
+    /// `jpeg` or `png`.
+    pub format: String,
+    /// The compressed bytes.
+    pub data: Vec<u8>,
+}

@@ -1,6 +1,9 @@
-//! `builtin_interfaces/Time` and `std_msgs/Header`.
+//! `builtin_interfaces/Time` and `Duration`, `std_msgs/Header`,
+//! `ColorRGBA` and `String`.
 
 use serde::{Deserialize, Serialize};
+
+use super::ros_type;
 
 /// `builtin_interfaces/Time`: a time since the publisher's clock epoch.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -40,6 +43,47 @@ pub struct Header {
     /// The coordinate frame (REP-105 names: `base_link`, `odom`, `laser`).
     pub frame_id: String,
 }
+
+/// `builtin_interfaces/Duration`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Duration {
+    /// Whole seconds.
+    pub sec: i32,
+    /// Nanoseconds within the second, below 1e9.
+    pub nanosec: u32,
+}
+
+impl Duration {
+    /// A duration of `ns` nanoseconds (saturating at the message's range).
+    pub fn from_ns(ns: u64) -> Self {
+        let time = Time::from_ns(ns);
+        Self {
+            sec: time.sec,
+            nanosec: time.nanosec,
+        }
+    }
+}
+
+/// `std_msgs/ColorRGBA`: red, green, blue, opacity, each 0 to 1.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct ColorRgba {
+    /// Red.
+    pub r: f32,
+    /// Green.
+    pub g: f32,
+    /// Blue.
+    pub b: f32,
+    /// Opacity.
+    pub a: f32,
+}
+
+/// `std_msgs/String`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct StringMessage {
+    /// The text.
+    pub data: String,
+}
+ros_type!(StringMessage, "std_msgs", "String");
 
 #[cfg(test)]
 mod tests {

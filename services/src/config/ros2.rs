@@ -122,7 +122,7 @@ pub fn validate_domain_id() -> Result<u16, InvalidValue> {
     })
 }
 
-fn check_topic(prefix: &str, key: &str, name: &str) -> Result<(), InvalidValue> {
+pub(crate) fn check_topic(prefix: &str, key: &str, name: &str) -> Result<(), InvalidValue> {
     ros2_link::node::check_name(name).map_err(|reason| {
         InvalidValue::new(
             prefix,
@@ -133,7 +133,7 @@ fn check_topic(prefix: &str, key: &str, name: &str) -> Result<(), InvalidValue> 
     })
 }
 
-fn check_frame(prefix: &str, key: &str, frame: &str) -> Result<(), InvalidValue> {
+pub(crate) fn check_frame(prefix: &str, key: &str, frame: &str) -> Result<(), InvalidValue> {
     let valid = !frame.is_empty()
         && frame.len() <= 128
         && frame
@@ -148,5 +148,36 @@ fn check_frame(prefix: &str, key: &str, frame: &str) -> Result<(), InvalidValue>
             format!("{frame:?}"),
             "a frame id of 1 to 128 characters of a-z, A-Z, 0-9, _ and /",
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use controller::filter::ControllerMode;
+
+    #[test]
+    fn the_filter_mode_without_the_ros2_driver_names_controller_mode() {
+        let err = validate_filter_mode(ControllerMode::Filter, false).expect_err("no ROS reader");
+        let text = err.to_string();
+        assert!(
+            text.contains("controller.mode") && text.contains("lidar.driver"),
+            "{text}"
+        );
+        validate_filter_mode(ControllerMode::Filter, true).expect("with the ros2 driver");
+        validate_filter_mode(ControllerMode::Route, false).expect("route mode needs nothing");
+    }
+
+    #[test]
+    fn a_bad_planner_topic_names_its_key() {
+        let config = LidarRos2Config {
+            cmd_vel_in_topic: "cmd vel".into(),
+            ..LidarRos2Config::default()
+        };
+        let err = config.validate("lidar.ros2.").expect_err("a space");
+        assert!(
+            err.to_string().contains("lidar.ros2.cmd_vel_in_topic"),
+            "{err}"
+        );
     }
 }

@@ -9,12 +9,20 @@
 //! from its ROS topic), keeps the newest, and passes it on limited
 //! ([`VelocityController::filter_step`]); a request older than
 //! `controller.filter.input_timeout_ms` is a stop.
+//!
+//! In route mode with the bridge on (`[bridge] enabled = true`) it reads
+//! `route` too: a new route (from a `nav_msgs/Path` or a goal pose)
+//! replaces the one followed, before the next step, into buffers sized at
+//! start ([`ipc_types::MAX_ROUTE_WAYPOINTS`]), so nothing is allocated in
+//! the loop.
 
 use controller::filter::{ControllerMode, Motion, fresh_request};
 use controller::velocity::VelocityController;
 use ipc_types::{
-    CommandStatus, Odometry, PlannerRequest, TrackedObstacles, VelocityCommand, topic,
+    CommandStatus, MAX_ROUTE_WAYPOINTS, Odometry, PlannerRequest, RouteUpdate, TrackedObstacles,
+    VelocityCommand, topic,
 };
+use nalgebra::Point2;
 
 use runtime::clock::{monotonic_ns, s_to_ns};
 use runtime::ipc::{Bus, TopicSubscriber};
@@ -36,11 +44,22 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
     let velocity = plan
         .config
         .velocity(robot, &plan.base_dir, "[controller]")?;
+    let filter_mode = plan.config.mode == ControllerMode::Filter;
+    let mut controller = VelocityController::new(velocity, &plan.waypoints);
+    let routes = (config.bridge.enabled && !filter_mode).then(|| {
+        controller.reserve_path(MAX_ROUTE_WAYPOINTS);
+        Routes {
+            updates: None,
+            points: Vec::with_capacity(MAX_ROUTE_WAYPOINTS),
+            refused: 0,
+        }
+    });
     let stage = ControllerStage {
-        controller: VelocityController::new(velocity, &plan.waypoints),
+        controller,
         history: OdometryHistory::default(),
         odometry_gap_ns: s_to_ns(config.timing.odometry_timeout_ms * 1e-3),
-        filter: (plan.config.mode == ControllerMode::Filter).then(|| Filter {
+        routes,
+        filter: filter_mode.then(|| Filter {
             requests: None,
             newest: None,
             timeout_ns: plan.config.filter.input_timeout_ns(),
@@ -54,8 +73,54 @@ struct ControllerStage {
     controller: VelocityController,
     history: OdometryHistory,
     odometry_gap_ns: u64,
+    /// Routes from the bridge, in route mode with the bridge on.
+    routes: Option<Routes>,
     /// The outside planner's requests, in filter mode.
     filter: Option<Filter>,
+}
+
+/// Route mode's further input: routes that replace the one followed.
+struct Routes {
+    updates: Option<TopicSubscriber<RouteUpdate>>,
+    /// The newest route's waypoints, sized for the largest at start.
+    points: Vec<Point2<f64>>,
+    refused: u64,
+}
+
+impl Routes {
+    /// The newest route received since the last cycle, if any and usable.
+    fn newest(&mut self) -> Option<&[Point2<f64>]> {
+        let sample = match self.updates.as_mut()?.latest() {
+            Ok(sample) => sample?,
+            Err(e) => {
+                tracing::warn!("routes: {e}");
+                return None;
+            }
+        };
+        if load_route(sample.message(), &mut self.points) {
+            Some(&self.points)
+        } else {
+            self.refused += 1;
+            tracing::warn!(
+                refused = self.refused,
+                "a route with no waypoint or a non-finite one: ignored"
+            );
+            None
+        }
+    }
+}
+
+/// Copies the waypoints of `update` into `points` (its capacity is kept);
+/// false, leaving `points` empty, for a route with no waypoint or a
+/// waypoint that is not finite.
+fn load_route(update: &RouteUpdate, points: &mut Vec<Point2<f64>>) -> bool {
+    points.clear();
+    let waypoints = update.waypoints();
+    if waypoints.is_empty() || waypoints.iter().flatten().any(|v| !v.is_finite()) {
+        return false;
+    }
+    points.extend(waypoints.iter().map(|&[x, y]| Point2::new(x, y)));
+    true
 }
 
 /// Filter mode's input: the newest request and when it arrived.
@@ -100,6 +165,10 @@ impl InputDriven for ControllerStage {
     }
 
     fn on_input(&mut self, list: &TrackedObstacles, out: &mut VelocityCommand) -> u64 {
+        if let Some(route) = self.routes.as_mut().and_then(Routes::newest) {
+            self.controller.set_path(route);
+            tracing::info!(waypoints = route.len(), "route replaced");
+        }
         // The robot at the scan's time: the list's geometry is tied to it,
         // and it keeps replayed data (whose clock may run ahead of this
         // one) consistent.
@@ -132,6 +201,9 @@ impl InputDriven for ControllerStage {
         if let Some(filter) = &mut self.filter {
             filter.requests = Some(bus.subscriber(topic::CMD_IN)?);
         }
+        if let Some(routes) = &mut self.routes {
+            routes.updates = Some(bus.subscriber(topic::ROUTE)?);
+        }
         Ok(())
     }
 }
@@ -141,4 +213,43 @@ fn hold(out: &mut VelocityCommand, perception: &TrackedObstacles, status: Comman
     out.header.origin_scan_seq = perception.header.origin_scan_seq;
     out.header.origin_scan_time_ns = perception.header.origin_scan_time_ns;
     out.status = status as u32;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ipc_types::Zeroable;
+
+    fn update(waypoints: &[[f64; 2]]) -> RouteUpdate {
+        let mut update = RouteUpdate::zeroed();
+        update.waypoint_count = waypoints.len() as u32;
+        update.waypoints_m[..waypoints.len()].copy_from_slice(waypoints);
+        update
+    }
+
+    #[test]
+    fn a_route_is_loaded_into_the_buffer_without_growing_it() {
+        let mut points = Vec::with_capacity(MAX_ROUTE_WAYPOINTS);
+        let full: Vec<[f64; 2]> = (0..MAX_ROUTE_WAYPOINTS).map(|i| [i as f64, 1.0]).collect();
+        assert!(load_route(&update(&full), &mut points));
+        assert_eq!(points.len(), MAX_ROUTE_WAYPOINTS);
+        assert_eq!(points.capacity(), MAX_ROUTE_WAYPOINTS);
+        assert_eq!(points[3], Point2::new(3.0, 1.0));
+    }
+
+    #[test]
+    fn an_empty_or_non_finite_route_is_refused() {
+        let mut points = Vec::with_capacity(MAX_ROUTE_WAYPOINTS);
+        assert!(!load_route(&update(&[]), &mut points));
+        assert!(!load_route(
+            &update(&[[1.0, 2.0], [f64::NAN, 0.0]]),
+            &mut points
+        ));
+        assert!(points.is_empty());
+        // A count beyond the capacity reads no further than the capacity.
+        let mut over = update(&[[1.0, 1.0]]);
+        over.waypoint_count = u32::MAX;
+        assert!(load_route(&over, &mut points));
+        assert_eq!(points.len(), MAX_ROUTE_WAYPOINTS);
+    }
 }
