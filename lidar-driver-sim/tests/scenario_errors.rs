@@ -195,3 +195,11 @@ fn loading_a_missing_file_names_it() {
 }
 
 mod common;
+
+#[test]
+fn the_filter_mode_in_a_scenario_is_refused_naming_controller_mode() {
+    // Lockstep has no outside planner whose velocity it could limit.
+    let text = format!("{}\n[controller]\nmode = \"filter\"\n", common::BASE);
+    let message = error_for(&text);
+    assert_contains(&message, &["bad.toml", "controller.mode", "\"route\""]);
+}
