@@ -26,6 +26,7 @@ use monitor::MonitorConfig;
 use serde::{Deserialize, Serialize};
 
 pub mod actuator;
+pub mod bridge;
 pub mod faults;
 pub mod launcher;
 pub mod layers;
@@ -76,6 +77,8 @@ pub struct ServiceConfig {
     pub monitor: MonitorConfig,
     /// Faults injected on purpose, for tests and benchmarks.
     pub faults: FaultsConfig,
+    /// The optional ROS 2 bridge process.
+    pub bridge: bridge::BridgeConfig,
 }
 
 impl Default for ServiceConfig {
@@ -92,6 +95,7 @@ impl Default for ServiceConfig {
             launcher: LauncherConfig::default(),
             monitor: MonitorConfig::default(),
             faults: FaultsConfig::default(),
+            bridge: bridge::BridgeConfig::default(),
         }
     }
 }
@@ -126,10 +130,18 @@ impl ServiceConfig {
             return Err(InvalidValue::new("", "path", "[]", "at least one waypoint"));
         }
         self.controller.validate("controller.")?;
+        ros2::validate_filter_mode(self.controller.mode, self.lidar.driver == DriverKind::Ros2)?;
+        self.bridge.validate("bridge.")?;
         self.realtime.validate()?;
         self.faults.validate()?;
         self.launcher.validate()?;
         self.check_wiring()
+    }
+
+    /// Whether the fuzzy controller limits an outside planner's velocity
+    /// (`controller.mode = "filter"`) instead of following the route.
+    pub fn filter_mode(&self) -> bool {
+        self.controller.mode == controller::filter::ControllerMode::Filter
     }
 
     /// Whether the set drives the simulated world of `lidar.scenario`: the

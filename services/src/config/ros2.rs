@@ -24,6 +24,9 @@ pub struct LidarRos2Config {
     /// A change of a publisher's clock offset beyond this is a clock jump,
     /// ms.
     pub clock_jump_ms: f64,
+    /// The `geometry_msgs/Twist` topic an outside planner sends its
+    /// velocity on, read in filter mode (`controller.mode = "filter"`).
+    pub cmd_vel_in_topic: String,
 }
 
 impl Default for LidarRos2Config {
@@ -35,6 +38,7 @@ impl Default for LidarRos2Config {
             odom_frame: "odom".into(),
             base_frame: "base_link".into(),
             clock_jump_ms: 500.0,
+            cmd_vel_in_topic: "/cmd_vel_in".into(),
         }
     }
 }
@@ -47,6 +51,7 @@ impl LidarRos2Config {
         check_frame(prefix, "laser_frame", &self.laser_frame)?;
         check_frame(prefix, "odom_frame", &self.odom_frame)?;
         check_frame(prefix, "base_frame", &self.base_frame)?;
+        check_topic(prefix, "cmd_vel_in_topic", &self.cmd_vel_in_topic)?;
         check_range(prefix, "clock_jump_ms", self.clock_jump_ms, 10.0, 60_000.0)
     }
 }
@@ -82,6 +87,25 @@ impl ActuatorRos2Config {
     }
 }
 
+/// Filter mode takes the outside planner's velocity from ROS 2: it needs
+/// the `ros2` lidar driver, whose node forwards it (`mode` is the
+/// `controller.mode` in use, `driver_is_ros2` whether `lidar.driver` is
+/// `"ros2"`).
+pub fn validate_filter_mode(
+    mode: controller::filter::ControllerMode,
+    driver_is_ros2: bool,
+) -> Result<(), InvalidValue> {
+    if mode == controller::filter::ControllerMode::Filter && !driver_is_ros2 {
+        return Err(InvalidValue::new(
+            "controller.",
+            "mode",
+            "\"filter\"",
+            "\"route\" unless lidar.driver = \"ros2\" (the filter mode's planner velocity comes in on lidar.ros2.cmd_vel_in_topic)",
+        ));
+    }
+    Ok(())
+}
+
 /// Checks `ROS_DOMAIN_ID` of this process's environment, which the DDS
 /// participants of the `ros2` driver and backend join.
 pub fn validate_domain_id() -> Result<u16, InvalidValue> {
@@ -98,7 +122,7 @@ pub fn validate_domain_id() -> Result<u16, InvalidValue> {
     })
 }
 
-fn check_topic(prefix: &str, key: &str, name: &str) -> Result<(), InvalidValue> {
+pub(crate) fn check_topic(prefix: &str, key: &str, name: &str) -> Result<(), InvalidValue> {
     ros2_link::node::check_name(name).map_err(|reason| {
         InvalidValue::new(
             prefix,
@@ -109,7 +133,7 @@ fn check_topic(prefix: &str, key: &str, name: &str) -> Result<(), InvalidValue> 
     })
 }
 
-fn check_frame(prefix: &str, key: &str, frame: &str) -> Result<(), InvalidValue> {
+pub(crate) fn check_frame(prefix: &str, key: &str, frame: &str) -> Result<(), InvalidValue> {
     let valid = !frame.is_empty()
         && frame.len() <= 128
         && frame
@@ -129,7 +153,9 @@ fn check_frame(prefix: &str, key: &str, frame: &str) -> Result<(), InvalidValue>
 
 #[cfg(test)]
 mod tests {
+    use super::*;
     use crate::config::layers::build_from as build;
+    use controller::filter::ControllerMode;
 
     #[test]
     fn a_bad_ros2_topic_or_frame_names_the_key() {
@@ -140,6 +166,31 @@ mod tests {
         let err = build(None, &[], &["lidar.ros2.clock_jump_ms=1.0"]).unwrap_err();
         assert!(
             err.to_string().contains("lidar.ros2.clock_jump_ms"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn the_filter_mode_without_the_ros2_driver_names_controller_mode() {
+        let err = validate_filter_mode(ControllerMode::Filter, false).expect_err("no ROS reader");
+        let text = err.to_string();
+        assert!(
+            text.contains("controller.mode") && text.contains("lidar.driver"),
+            "{text}"
+        );
+        validate_filter_mode(ControllerMode::Filter, true).expect("with the ros2 driver");
+        validate_filter_mode(ControllerMode::Route, false).expect("route mode needs nothing");
+    }
+
+    #[test]
+    fn a_bad_planner_topic_names_its_key() {
+        let config = LidarRos2Config {
+            cmd_vel_in_topic: "cmd vel".into(),
+            ..LidarRos2Config::default()
+        };
+        let err = config.validate("lidar.ros2.").expect_err("a space");
+        assert!(
+            err.to_string().contains("lidar.ros2.cmd_vel_in_topic"),
             "{err}"
         );
     }

@@ -66,6 +66,12 @@ impl Service {
                 | DriverKind::Ros2 => vec![],
             },
             Service::Tracker => vec![topic::SCAN, topic::ODOM],
+            Service::FuzzyController if config.filter_mode() => {
+                vec![topic::OBSTACLES, topic::ODOM, topic::CMD_IN]
+            }
+            Service::FuzzyController if config.bridge.enabled => {
+                vec![topic::OBSTACLES, topic::ODOM, topic::ROUTE]
+            }
             Service::FuzzyController => vec![topic::OBSTACLES, topic::ODOM],
             Service::Actuator => match config.actuator.backend {
                 BackendKind::Sim => vec![topic::CMD, topic::SIM_WHEEL_STATE],
@@ -91,6 +97,9 @@ impl Service {
                 ],
                 DriverKind::Replay => vec![topic::SCAN, topic::ODOM, topic::SIM_STATUS],
                 DriverKind::Rplidar | DriverKind::Hokuyo => vec![topic::SCAN],
+                DriverKind::Ros2 if config.filter_mode() => {
+                    vec![topic::SCAN, topic::ODOM, topic::CMD_IN]
+                }
                 DriverKind::Ros2 => vec![topic::SCAN, topic::ODOM],
             },
             Service::Tracker => vec![topic::OBSTACLES],
@@ -118,6 +127,10 @@ impl ServiceConfig {
         }
         if self.lidar.driver == DriverKind::Sim && self.actuator.backend.is_hardware() {
             topics.push(topic::SIM_WHEEL_CMD);
+        }
+        if self.bridge.enabled {
+            // The bridge, a companion process like the monitor.
+            topics.push(topic::ROUTE);
         }
         topics
     }
