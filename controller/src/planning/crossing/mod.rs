@@ -78,7 +78,8 @@ pub struct Plan {
     /// Whether the choice is clear over the horizon (else it is the one
     /// that meets an obstacle latest).
     pub clear: bool,
-    /// The fastest forward candidate the supervisor allowed, m/s.
+    /// The fastest forward candidate the supervisor allowed (of those
+    /// tried, on any heading), m/s.
     pub v_cap_m_s: f64,
     /// When the choice is predicted to meet an obstacle, s (infinite if
     /// never within the horizon).
@@ -112,8 +113,9 @@ struct Search<'a> {
     traffic: &'a Traffic,
     /// The fuzzy speed, m/s.
     v_pref_m_s: f64,
-    /// The supervisor's word on each speed slot: standing, backing off, the
-    /// fuzzy speed, then the speed steps.
+    /// The supervisor's word on standing and on backing off (slots 0 and
+    /// 1), and for the forward slots (the fuzzy speed, then the speed
+    /// steps) whether some heading at that speed was allowed.
     safe: [Option<bool>; SAFE_SLOTS],
     /// Tier (0: clear and no faster than the fuzzy speed, 1: clear, 2: not
     /// clear), cost and plan of the best candidate.
@@ -121,9 +123,27 @@ struct Search<'a> {
 }
 
 impl Search<'_> {
-    fn is_safe(&mut self, slot: usize, v_m_s: f64) -> bool {
+    /// The supervisor's word on `candidate`'s first command: the wheel
+    /// speeds Eq. 1 steers with towards its heading now (straight back when
+    /// it backs off). A turn away from what is ahead is judged as the turn
+    /// it is, not as driving straight on.
+    fn is_safe(&mut self, candidate: &Candidate, drive: &DriveModel) -> bool {
         let (supervisor, robot) = (self.supervisor, self.robot);
-        *self.safe[slot].get_or_insert_with(|| supervisor.is_safe(robot, v_m_s))
+        let v_m_s = candidate.v_m_s;
+        if v_m_s <= 0.0 {
+            return *self.safe[candidate.slot]
+                .get_or_insert_with(|| supervisor.is_safe(robot, v_m_s));
+        }
+        let (sin, cos) = robot.pose.yaw_rad.sin_cos();
+        let (left_m_s, right_m_s) = drive.steer(
+            Vector2::new(cos, sin),
+            Vector2::new(candidate.heading_rad.cos(), candidate.heading_rad.sin()),
+            v_m_s,
+        );
+        let safe = supervisor.is_safe_wheels(robot, left_m_s, right_m_s);
+        let slot = &mut self.safe[candidate.slot];
+        *slot = Some(safe || *slot == Some(true));
+        safe
     }
 
     /// The fastest a candidate may go and still honour the fuzzy speed.
@@ -400,7 +420,7 @@ impl Crossing {
     fn evaluate(&self, search: &mut Search, candidate: &Candidate) -> Option<Plan> {
         let v = candidate.v_m_s;
         let robot = search.robot;
-        if candidate.slot >= SAFE_SLOTS || !search.is_safe(candidate.slot, v) {
+        if candidate.slot >= SAFE_SLOTS || !search.is_safe(candidate, &self.drive) {
             return None;
         }
         let reverse = v < 0.0;
@@ -561,6 +581,55 @@ mod tests {
         let p = plan(&robot(0.0), &[track(1.2, -1.0, 0.0, 0.8)], 0.7);
         assert!(p.clear, "{p:?}");
         assert!(p.v_m_s < 0.7, "{p:?}");
+    }
+
+    #[test]
+    fn every_plan_that_drives_starts_with_a_command_the_supervisor_allows() {
+        // Walkers round the robot's way, crossing it or coming at it; the
+        // first command of the chosen plan (Eq. 1 towards its target) must
+        // pass the supervisor's check, whichever heading the plan took.
+        let params = RobotParams::default();
+        let drive = DriveModel::new(&params, params.max_accel_m_s2);
+        let robot = robot(0.6);
+        let goal = Point2::new(6.0, 0.0);
+        let mut driving = 0;
+        for i in 0..8 {
+            for j in 0..7 {
+                for (vx, vy) in [(0.0, 0.8), (0.0, -0.8), (-0.8, 0.0), (-0.6, 0.6)] {
+                    let (x, y) = (0.6 + 0.2 * f64::from(i), -0.9 + 0.3 * f64::from(j));
+                    let tracks = [track(x, y, vx, vy)];
+                    let config = SupervisorConfig::default();
+                    let traffic = Traffic::new(config.traffic_params());
+                    let mut supervisor = Supervisor::new(config, &params);
+                    supervisor.update(&tracks, &traffic);
+                    let mut crossing = Crossing::new(CrossingConfig::default(), &params, 4);
+                    let p = crossing.plan(
+                        &robot,
+                        &tracks,
+                        &open_space(),
+                        &robot.pose,
+                        goal,
+                        Some(goal),
+                        0.7,
+                        0.7,
+                        &supervisor,
+                        &traffic,
+                    );
+                    if p.v_m_s <= 0.0 {
+                        continue;
+                    }
+                    driving += 1;
+                    let to = p.target - robot.pose.position();
+                    let (left, right) =
+                        drive.steer(Vector2::new(1.0, 0.0), to / to.norm(), p.v_m_s);
+                    assert!(
+                        supervisor.is_safe_wheels(&robot, left, right),
+                        "walker at ({x}, {y}) going ({vx}, {vy}): {p:?}"
+                    );
+                }
+            }
+        }
+        assert!(driving > 0, "no plan drove");
     }
 
     #[test]
