@@ -28,7 +28,9 @@
 //! walker's predicted way (it gets out of the way: on, back or along). The
 //! roll-outs and the braking paths use the drive's forward model of
 //! [`crate::drive`], the supervisor's. A candidate the supervisor does not
-//! allow is never taken.
+//! allow is never taken; the supervisor judges the candidate's own first
+//! command (Eq. 1's wheel speeds towards its heading), so a turn away from
+//! what is ahead is not refused for what driving straight on would meet.
 //!
 //! The choice, in order: the clear candidates no faster than the fuzzy speed
 //! (so the paper's speed law stays an upper bound wherever it is safe), then
