@@ -164,6 +164,10 @@ pub struct EvalTrackingArgs {
     /// Draw the tracks over the annotations to this PNG or SVG.
     #[arg(long, value_name = "F")]
     pub plot: Option<PathBuf>,
+    /// Write how the scorer judged every track and person of every frame
+    /// to this CSV (scan, time, match/switch/miss/fp, ids, laser-frame position).
+    #[arg(long, value_name = "F")]
+    pub dump: Option<PathBuf>,
     /// Print the figures as JSON instead of text.
     #[arg(long)]
     pub json: bool,

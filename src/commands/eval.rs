@@ -1,12 +1,15 @@
 //! `dodger eval tracking`: the tracker over a recording (as `dodger track`
 //! runs it), scored with CLEAR MOT against the recording's annotated people.
 
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use ipc_types::MotionState;
 use services::offline::clear_mot::{
-    ClearMot, IdSwitchRule, Matching, Person, Protocol, Scores, people_per_scan,
+    ClearMot, FrameMatch, IdSwitchRule, Matching, Person, Protocol, Scores, people_per_scan,
 };
 use services::offline::track_recording;
 
@@ -65,11 +68,24 @@ pub fn tracking(args: &EvalTrackingArgs) -> Result<()> {
     let times_ns: Vec<u64> = scans.iter().map(|s| s.record_time_ns).collect();
     let mut mot = ClearMot::new(protocol);
     let mut frames = Vec::with_capacity(scans.len());
-    for (truth, scan) in people_per_scan(&people, &times_ns).iter().zip(&scans) {
+    let mut dump = args.dump.as_deref().map(Dump::create).transpose()?;
+    let first_ns = times_ns.first().copied().unwrap_or(0);
+    for (index, (truth, scan)) in people_per_scan(&people, &times_ns)
+        .iter()
+        .zip(&scans)
+        .enumerate()
+    {
         let matches = mot.frame(truth, &scan.tracks);
+        if let Some(dump) = &mut dump {
+            let time_s = scan.record_time_ns.saturating_sub(first_ns) as f64 * 1e-9;
+            dump.frame(index, time_s, mot.counted_truth(), mot.counted_tracks(), &matches)?;
+        }
         if args.plot.is_some() {
             frames.push(FramePoints::new(truth, &scan.tracks, &matches));
         }
+    }
+    if let Some(dump) = dump {
+        dump.finish()?;
     }
     let scores = mot.scores();
     if args.json {
@@ -200,4 +216,70 @@ fn print_json(scores: &Scores, protocol: &Protocol, args: &EvalTrackingArgs) -> 
     });
     println!("{}", serde_json::to_string_pretty(&json)?);
     Ok(())
+}
+
+/// The CSV of `--dump`: one row per matched pair, missed person and false
+/// positive of every frame, in the laser frame, after the field-of-view window.
+struct Dump {
+    path: PathBuf,
+    out: BufWriter<File>,
+}
+
+impl Dump {
+    fn create(path: &Path) -> Result<Self> {
+        let file =
+            File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let mut dump = Self {
+            path: path.to_owned(),
+            out: BufWriter::new(file),
+        };
+        dump.write(format_args!(
+            "scan,record_time_s,kind,track_id,person_id,x_m,y_m,distance_m\n"
+        ))?;
+        Ok(dump)
+    }
+
+    fn write(&mut self, row: std::fmt::Arguments<'_>) -> Result<()> {
+        self.out
+            .write_fmt(row)
+            .with_context(|| format!("cannot write {}", self.path.display()))
+    }
+
+    /// The rows of one frame: its counted people and tracks and their matches.
+    fn frame(
+        &mut self,
+        scan: usize,
+        time_s: f64,
+        truth: &[Person],
+        tracks: &[Person],
+        matches: &[FrameMatch],
+    ) -> Result<()> {
+        for m in matches {
+            let kind = if m.switch { "switch" } else { "match" };
+            let d = (m.track.x_m - m.truth.x_m).hypot(m.track.y_m - m.truth.y_m);
+            self.write(format_args!(
+                "{scan},{time_s:.3},{kind},{},{},{:.3},{:.3},{d:.3}\n",
+                m.track.id, m.truth.id, m.track.x_m, m.track.y_m
+            ))?;
+        }
+        for p in truth.iter().filter(|p| matches.iter().all(|m| m.truth.id != p.id)) {
+            self.write(format_args!(
+                "{scan},{time_s:.3},miss,,{},{:.3},{:.3},\n",
+                p.id, p.x_m, p.y_m
+            ))?;
+        }
+        for t in tracks.iter().filter(|t| matches.iter().all(|m| m.track.id != t.id)) {
+            self.write(format_args!(
+                "{scan},{time_s:.3},fp,{},,{:.3},{:.3},\n",
+                t.id, t.x_m, t.y_m
+            ))?;
+        }
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<()> {
+        self.out
+            .flush()
+            .with_context(|| format!("cannot write {}", self.path.display()))
+    }
 }

@@ -128,6 +128,7 @@ mod tests {
             radius_m: 0.1,
             occluded: false,
             ground: Default::default(),
+            legs: false,
         }
     }
 

@@ -188,6 +188,16 @@ pub struct TrackingConfig {
     pub restart_window: u32,
     /// The displacement of that test, m.
     pub restart_threshold_m: f64,
+    /// A track that came into free space starts moving only once its
+    /// centre is this far from where the track began: a walker shows its
+    /// walk within a scan or two, a piece of structure on cells the map
+    /// wrongly holds free does not move, m; 0 at once.
+    pub free_start_m: f64,
+    /// With leg pairing on (`leg_radius_max_m` above 0), a track that never
+    /// moved and lies within this distance of a walker (a moving or
+    /// stopped track) is that walker's other leg or its split body, not a
+    /// second walker: it cannot start moving by the free-space test, m; 0 never.
+    pub walker_exclusion_m: f64,
 }
 
 impl Default for TrackingConfig {
@@ -239,6 +249,8 @@ impl Default for TrackingConfig {
             free_scans_moving: 3,
             restart_window: 3,
             restart_threshold_m: 0.1,
+            free_start_m: 0.15,
+            walker_exclusion_m: 0.6,
         }
     }
 }
@@ -382,6 +394,14 @@ impl TrackingConfig {
             prefix,
             "restart_threshold_m",
             self.restart_threshold_m,
+            0.0,
+            10.0,
+        )?;
+        check_range(prefix, "free_start_m", self.free_start_m, 0.0, 10.0)?;
+        check_range(
+            prefix,
+            "walker_exclusion_m",
+            self.walker_exclusion_m,
             0.0,
             10.0,
         )

@@ -264,6 +264,7 @@ impl Tracker {
                 truncated += 1;
             }
         }
+        mark_beside_walkers(&mut self.tracks, config);
         for track in &mut self.tracks {
             track.classify(config);
         }
@@ -289,6 +290,23 @@ impl Tracker {
             let center = sensor_in_odom.parent_to_local(track.predicted(dt_s));
             free_space::draw_disc(free, &self.beams, center, track.radius_m);
         }
+    }
+}
+
+/// Marks the tracks that never moved and lie within `walker_exclusion_m`
+/// of a walker (with leg pairing on): a walker's other leg, not a second
+/// walker. Quadratic in the tracks, no allocation.
+fn mark_beside_walkers(tracks: &mut [TrackState], config: &TrackingConfig) {
+    let on = config.leg_radius_max_m > 0.0 && config.walker_exclusion_m > 0.0;
+    let limit_sq = config.walker_exclusion_m * config.walker_exclusion_m;
+    for i in 0..tracks.len() {
+        let track = &tracks[i];
+        let beside = on
+            && !track.has_moved
+            && tracks.iter().any(|other| {
+                other.has_moved && (other.position() - track.position()).norm_squared() <= limit_sq
+            });
+        tracks[i].beside_walker = beside;
     }
 }
 

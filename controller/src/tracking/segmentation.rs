@@ -40,6 +40,8 @@ pub(super) struct Cluster {
     pub(super) occluded: bool,
     /// What its points lie on in the static map (set by the tracker).
     pub(super) ground: Ground,
+    /// Whether it is two legs joined into one person.
+    pub(super) legs: bool,
 }
 
 /// The obstacle candidates of the current scan, and the per-beam buffer that
@@ -101,6 +103,7 @@ impl Segmentation {
                         radius_m: 0.5 * gap_m + a.radius_m.max(b.radius_m),
                         occluded: a.occluded || b.occluded,
                         ground: Ground::weighted(&a.ground, a.beam_count, &b.ground, b.beam_count),
+                        legs: true,
                     }
                 }
                 None => {
@@ -318,6 +321,7 @@ fn keep_if_candidate(
         radius_m: radius.max(config.min_obstacle_radius_m),
         occluded,
         ground: Ground::default(),
+        legs: false,
     });
 }
 

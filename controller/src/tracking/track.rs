@@ -37,8 +37,15 @@ pub(super) struct TrackState {
     classified: bool,
     /// What the last matched cluster lay on in the static map.
     ground: Ground,
+    /// Whether the last matched cluster was a pair of legs.
+    legs: bool,
     /// Observations in a row whose cluster lay on free space.
     free_scans: u32,
+    /// Whether the track lies within `walker_exclusion_m` of a walker (set
+    /// by the tracker before [`classify`](Self::classify)).
+    pub(super) beside_walker: bool,
+    /// Where the track began, odometry frame, m.
+    start: Point2<f64>,
     kinematics: Kinematics,
     history: MotionHistory,
 }
@@ -58,7 +65,10 @@ impl TrackState {
             whole_view_scans: u32::from(!cluster.occluded),
             classified: false,
             ground: cluster.ground,
+            legs: cluster.legs,
             free_scans: 0,
+            beside_walker: false,
+            start: cluster.center,
             kinematics: Kinematics::start(cluster.center, config),
             history: MotionHistory::new(),
         }
@@ -82,6 +92,7 @@ impl TrackState {
         };
         self.radius_m = cluster.radius_m;
         self.ground = cluster.ground;
+        self.legs = cluster.legs;
         self.mean_radius_m += 0.2 * (cluster.radius_m - self.mean_radius_m);
         self.kinematics.update(cluster.center, config);
     }
@@ -113,8 +124,10 @@ impl TrackState {
     /// A walker who stopped (has moved before) moves again as soon as it
     /// has moved `restart_threshold_m` over `restart_window` scans. A track
     /// that never moved starts moving when its cluster came into free
-    /// space (`free_scans_moving` observations in a row), or by the motion
-    /// test of [`is_moving`] unless its cluster lies on static structure.
+    /// space (`free_scans_moving` observations in a row) and has moved
+    /// `free_start_m` since it began, unless it is `beside_walker`; or by
+    /// the motion test of [`is_moving`] unless its cluster lies on static
+    /// structure.
     pub(super) fn classify(&mut self, config: &TrackingConfig) {
         self.history.push(self.position());
         if self.cluster.is_some() {
@@ -155,7 +168,11 @@ impl TrackState {
             moving_by_motion || quick_motion
         } else {
             let on_structure = self.ground.static_fraction > config.static_fraction_max;
-            let came_into_free_space = self.free_scans >= config.free_scans_moving;
+            let walked_m = (self.position() - self.start).norm();
+            // A pair of legs is a person: it need not show its walk first.
+            let came_into_free_space = self.free_scans >= config.free_scans_moving
+                && (walked_m >= config.free_start_m || (self.legs && self.cluster.is_some()))
+                && !self.beside_walker;
             came_into_free_space || (moving_by_motion && !on_structure)
         };
         self.has_moved |= self.moving;

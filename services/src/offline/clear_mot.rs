@@ -223,6 +223,17 @@ impl ClearMot {
         self.scores
     }
 
+    /// The annotated people the last [`frame`](Self::frame) counted (those
+    /// in the field-of-view window).
+    pub fn counted_truth(&self) -> &[Person] {
+        &self.truth
+    }
+
+    /// The tracks the last [`frame`](Self::frame) counted.
+    pub fn counted_tracks(&self) -> &[Person] {
+        &self.tracks
+    }
+
     /// Scores one frame: the annotated people and the tracks; returns its matches.
     pub fn frame(&mut self, truth: &[Person], tracks: &[Person]) -> Vec<FrameMatch> {
         let protocol = self.protocol;
