@@ -2,7 +2,7 @@
 //! of `general_tracking_moving_1` scored with CLEAR MOT under the authors'
 //! protocol, and the stationary demo bag, which has no odometry.
 
-use controller::tracking::TrackingConfig;
+use controller::tracking::{Estimator, TrackingConfig};
 use ipc_types::MotionState;
 use services::config::{OdometrySource, ServiceConfig};
 use services::offline::clear_mot::{ClearMot, Person, Protocol, Scores, people_per_scan};
@@ -16,26 +16,38 @@ use recorded_data::data_file;
 fn options(odometry: OdometrySource) -> OfflineOptions {
     let config = ServiceConfig::default();
     OfflineOptions {
-        // The people settings of BENCHMARKS.md (issue 13).
-        tracking: TrackingConfig {
-            static_map: true,
-            leg_radius_max_m: 0.15,
-            ..TrackingConfig::default()
-        },
+        tracking: people_settings(),
         robot: config.robot.params(),
         odometry,
         odometry_gap_ns: (config.timing.odometry_timeout_ms * 1e6) as u64,
     }
 }
 
-/// CLEAR MOT of the walkers (moving and stopped tracks) of `name`.
-fn score_walkers(name: &str) -> Option<Scores> {
+/// The people settings of BENCHMARKS.md (issue 13).
+fn people_settings() -> TrackingConfig {
+    TrackingConfig {
+        static_map: true,
+        leg_radius_max_m: 0.15,
+        estimator: Estimator::Kf,
+        gate_m: 0.7,
+        kf_measurement_std_m: 0.08,
+        free_start_m: 0.25,
+        ..TrackingConfig::default()
+    }
+}
+
+/// CLEAR MOT of the walkers (moving and stopped tracks) of `name` under
+/// `options`, against its annotated people (only `person` if given).
+fn score_walkers(name: &str, options: &OfflineOptions, person: Option<u32>) -> Option<Scores> {
     let path = data_file(name)?;
     let recording = Recording::open(&path).expect("the recording opens");
-    let people = recording.people().to_vec();
+    let mut people = recording.people().to_vec();
+    if let Some(id) = person {
+        people.retain(|p| p.id == id);
+    }
     let mut times_ns = Vec::new();
     let mut tracks = Vec::new();
-    let summary = track_recording(recording, &options(OdometrySource::Recorded), |scan| {
+    let summary = track_recording(recording, options, |scan| {
         times_ns.push(scan.record_time_ns);
         tracks.push(
             scan.tracks()
@@ -63,17 +75,40 @@ fn score_walkers(name: &str) -> Option<Scores> {
 
 #[test]
 fn the_walkers_of_the_annotated_recording_are_tracked() {
-    let Some(scores) = score_walkers("general_tracking_moving_1.bag.zip") else {
+    let options = options(OdometrySource::Recorded);
+    let Some(scores) = score_walkers("general_tracking_moving_1.bag.zip", &options, None) else {
         return;
     };
     // The authors' frames: 133 annotated people in the -80..12 degree window.
     assert_eq!(scores.objects, 133);
     // The tracker before issue 13: MOTA -100.8 %, precision 11.9 % (155
-    // false positives for 21 matches) scoring its moving tracks.
-    assert!(scores.mota() > -0.3, "{scores:?}");
-    assert!(scores.precision() > 0.3, "{scores:?}");
-    assert!(scores.matches >= 20, "{scores:?}");
-    assert!(scores.motp_m() < 0.25, "{scores:?}");
+    // false positives for 21 matches) scoring its moving tracks; these
+    // settings: MOTA 9.0 %, precision 60.7 %, 34 matches, MOTP 0.144 m.
+    assert!(scores.mota() > 0.0, "{scores:?}");
+    assert!(scores.precision() > 0.5, "{scores:?}");
+    assert!(scores.matches >= 30, "{scores:?}");
+    assert!(scores.motp_m() < 0.16, "{scores:?}");
+}
+
+#[test]
+fn the_followed_person_is_matched_in_most_scans() {
+    // The default tracker (no static map: this recording has no odometry
+    // while the robot drives, so the map would hold the person as structure).
+    let config = ServiceConfig::default();
+    let options = OfflineOptions {
+        tracking: TrackingConfig::default(),
+        robot: config.robot.params(),
+        odometry: OdometrySource::None,
+        odometry_gap_ns: (config.timing.odometry_timeout_ms * 1e6) as u64,
+    };
+    let Some(scores) = score_walkers("person_following_outdoor_1.bag.zip", &options, Some(2))
+    else {
+        return;
+    };
+    assert_eq!(scores.objects, 6179);
+    // 81.3 % before a lost walker was taken up again, 88.8 % with it.
+    assert!(scores.recall() > 0.85, "{scores:?}");
+    assert!(scores.motp_m() < 0.17, "{scores:?}");
 }
 
 #[test]

@@ -198,6 +198,14 @@ pub struct TrackingConfig {
     /// stopped track) is that walker's other leg or its split body, not a
     /// second walker: it cannot start moving by the free-space test, m; 0 never.
     pub walker_exclusion_m: f64,
+    /// A walker (moving or stopped track) dropped after `max_misses` is
+    /// remembered this many scans: a new track starting within
+    /// `reacquire_m` of where it was going is that walker back from an
+    /// occlusion, with its id and still a walker; 0 never.
+    pub reacquire_scans: u32,
+    /// How near a new track must start to a remembered walker's predicted
+    /// centre to take it up, m.
+    pub reacquire_m: f64,
 }
 
 impl Default for TrackingConfig {
@@ -251,6 +259,8 @@ impl Default for TrackingConfig {
             restart_threshold_m: 0.1,
             free_start_m: 0.15,
             walker_exclusion_m: 0.6,
+            reacquire_scans: 5,
+            reacquire_m: 0.5,
         }
     }
 }
@@ -404,7 +414,9 @@ impl TrackingConfig {
             self.walker_exclusion_m,
             0.0,
             10.0,
-        )
+        )?;
+        check_range(prefix, "reacquire_scans", self.reacquire_scans, 0, 1000)?;
+        check_positive(prefix, "reacquire_m", self.reacquire_m, 10.0)
     }
 }
 

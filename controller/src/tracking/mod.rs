@@ -66,6 +66,7 @@ mod beams;
 mod config;
 mod estimator;
 mod free_space;
+mod lost;
 mod motion;
 mod segmentation;
 mod selection;
@@ -85,6 +86,7 @@ use crate::geometry::RobotState;
 use crate::robot::RobotParams;
 use association::Association;
 use beams::{Beams, Frame};
+use lost::LostWalkers;
 use segmentation::Segmentation;
 use selection::RobotNow;
 use static_cells::StaticCells;
@@ -102,6 +104,7 @@ pub struct Tracker {
     static_map: StaticMap,
     static_cells: StaticCells,
     tracks: Vec<TrackState>,
+    lost: LostWalkers,
     next_id: u32,
     last_scan_time_ns: Option<u64>,
 }
@@ -122,6 +125,7 @@ impl Tracker {
             segmentation,
             association,
             tracks: Vec::with_capacity(MAX_TRACKS),
+            lost: LostWalkers::new(),
             next_id: 0,
             last_scan_time_ns: None,
         }
@@ -136,6 +140,7 @@ impl Tracker {
     /// first scan. Ids keep counting, so none is ever reused.
     pub fn reset(&mut self) {
         self.tracks.clear();
+        self.lost.clear();
         self.static_map.clear();
         self.static_cells.clear();
         self.last_scan_time_ns = None;
@@ -163,6 +168,7 @@ impl Tracker {
                 if dt_s > self.config.max_scan_gap_s {
                     // Positions and velocities from before the gap mean nothing now.
                     self.tracks.clear();
+                    self.lost.clear();
                     self.static_map.clear();
                     self.static_cells.clear();
                     0.0
@@ -249,6 +255,10 @@ impl Tracker {
                 None => track.miss(),
             }
         }
+        self.lost.advance(dt_s, config);
+        for track in self.tracks.iter().filter(|t| t.missed_scans >= config.max_misses) {
+            self.lost.remember(track, config);
+        }
         self.tracks.retain(|t| t.missed_scans < config.max_misses);
 
         let mut truncated = 0;
@@ -257,9 +267,15 @@ impl Tracker {
             .unmatched_nearest_first(clusters, robot.pose.position());
         for &c in unmatched {
             if self.tracks.len() < MAX_TRACKS {
-                self.tracks
-                    .push(TrackState::start(self.next_id, c, &clusters[c], config));
-                self.next_id = self.next_id.wrapping_add(1);
+                let mut track = TrackState::start(self.next_id, c, &clusters[c], config);
+                match self.lost.take_up(clusters[c].center, config) {
+                    Some(id) => {
+                        track.id = id;
+                        track.has_moved = true;
+                    }
+                    None => self.next_id = self.next_id.wrapping_add(1),
+                }
+                self.tracks.push(track);
             } else {
                 truncated += 1;
             }
