@@ -32,6 +32,7 @@ fn people_settings() -> TrackingConfig {
         gate_m: 0.7,
         kf_measurement_std_m: 0.08,
         free_start_m: 0.25,
+        reacquire_scans: 5,
         ..TrackingConfig::default()
     }
 }
@@ -92,11 +93,15 @@ fn the_walkers_of_the_annotated_recording_are_tracked() {
 
 #[test]
 fn the_followed_person_is_matched_in_most_scans() {
-    // The default tracker (no static map: this recording has no odometry
-    // while the robot drives, so the map would hold the person as structure).
+    // The default tracker taking up lost walkers (no static map: this
+    // recording has no odometry while the robot drives, so the map would
+    // hold the person as structure).
     let config = ServiceConfig::default();
     let options = OfflineOptions {
-        tracking: TrackingConfig::default(),
+        tracking: TrackingConfig {
+            reacquire_scans: 5,
+            ..TrackingConfig::default()
+        },
         robot: config.robot.params(),
         odometry: OdometrySource::None,
         odometry_gap_ns: (config.timing.odometry_timeout_ms * 1e6) as u64,

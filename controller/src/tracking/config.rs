@@ -201,7 +201,9 @@ pub struct TrackingConfig {
     /// A walker (moving or stopped track) dropped after `max_misses` is
     /// remembered this many scans: a new track starting within
     /// `reacquire_m` of where it was going is that walker back from an
-    /// occlusion, with its id and still a walker; 0 never.
+    /// occlusion, with its id and still a walker; 0 never (the default:
+    /// in the simulated batches of seed 1 it cost goals, BENCHMARKS.md;
+    /// 5 for real people).
     pub reacquire_scans: u32,
     /// How near a new track must start to a remembered walker's predicted
     /// centre to take it up, m.
@@ -259,7 +261,7 @@ impl Default for TrackingConfig {
             restart_threshold_m: 0.1,
             free_start_m: 0.15,
             walker_exclusion_m: 0.6,
-            reacquire_scans: 5,
+            reacquire_scans: 0,
             reacquire_m: 0.5,
         }
     }

@@ -13,14 +13,19 @@
 //! 4. **ego-motion**: centres move into the odometry frame with the robot pose.
 //! 5. **Association**: nearest track-cluster pairs first within the gate;
 //!    leftover clusters start tracks, nearest to the robot first; a track missed
-//!    `max_misses` scans in a row is dropped. Ids are never reused, not even
-//!    across [`Tracker::reset`].
-//! 6. **Moving or stationary**: displacement over the motion window and speed,
-//!    with hysteresis. A track must also have been seen whole (no end of its
-//!    cluster hidden behind something nearer or beyond the field of view) over
-//!    the whole window before it can become moving: the centre of a partly
-//!    hidden object, such as a piece of wall in the shadow of a passing
-//!    obstacle, slides with the shadow.
+//!    `max_misses` scans in a row is dropped. A dropped walker is remembered
+//!    `reacquire_scans` scans (`lost`): a track starting near where it was
+//!    going takes up its id and stays a walker. Other ids are never reused,
+//!    not even across [`Tracker::reset`].
+//! 6. **Moving, stopped or static**: displacement over the motion window and
+//!    speed, with hysteresis. A track must also have been seen whole (no end
+//!    of its cluster hidden behind something nearer or beyond the field of
+//!    view) over the whole window before it can become moving: the centre of
+//!    a partly hidden object, such as a piece of wall in the shadow of a
+//!    passing obstacle, slides with the shadow. With the static map, a
+//!    track that came into free space moves at once when it is a pair of
+//!    legs or has moved `free_start_m`, unless it lies beside a walker (its
+//!    other leg). A walker standing is `stopped`; one that never moved `static`.
 //! 7. **Velocity and prediction**: finite difference (paper Eq. 3) or a
 //!    constant-velocity Kalman filter ([`Estimator`]); `p^(n+1) = p^n + v * dt`
 //!    (Eq. 4) with `dt` the time since the previous scan (0 for a first scan,
