@@ -1,6 +1,7 @@
 //! The per-scan pipeline allocates nothing after construction: proved with a
 //! counting global allocator (`allocation-counter`) over hundreds of scans of
-//! a crowded scene, for every estimator and selector.
+//! a crowded scene, for every estimator and selector, and with the people
+//! settings (static map, leg pairing, lost walkers).
 
 mod support;
 
@@ -19,13 +20,22 @@ fn the_pipeline_allocates_nothing_per_scan_after_warm_up() {
     );
     let world = support::crowd(2048, 20);
     let scans: Vec<_> = (0..300).map(|k| world.scan(k)).collect();
-    for (estimator, selector) in [
-        (Estimator::Fd, Selector::Paper),
-        (Estimator::Kf, Selector::Cpa),
+    // The last: the people settings of BENCHMARKS.md (issue 13): static
+    // map, leg pairing, lost walkers taken up again.
+    for (estimator, selector, people) in [
+        (Estimator::Fd, Selector::Paper, false),
+        (Estimator::Kf, Selector::Cpa, false),
+        (Estimator::Kf, Selector::Cpa, true),
     ] {
         let mut config = ControllerConfig::default();
         config.tracking.estimator = estimator;
         config.tracking.selector = selector;
+        if people {
+            config.tracking.static_map = true;
+            config.tracking.leg_radius_max_m = 0.15;
+            config.tracking.free_start_m = 0.25;
+            config.tracking.reacquire_scans = 5;
+        }
         let velocity = config
             .velocity(RobotParams::default(), std::path::Path::new("."), "<test>")
             .unwrap();
@@ -48,7 +58,7 @@ fn the_pipeline_allocates_nothing_per_scan_after_warm_up() {
         assert_eq!(
             counted.count_total,
             0,
-            "{estimator:?}/{selector:?} allocated during {} steps",
+            "{estimator:?}/{selector:?}/people {people} allocated during {} steps",
             measured.len()
         );
         // The scene really exercised the tracker.

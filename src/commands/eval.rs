@@ -78,7 +78,13 @@ pub fn tracking(args: &EvalTrackingArgs) -> Result<()> {
         let matches = mot.frame(truth, &scan.tracks);
         if let Some(dump) = &mut dump {
             let time_s = scan.record_time_ns.saturating_sub(first_ns) as f64 * 1e-9;
-            dump.frame(index, time_s, mot.counted_truth(), mot.counted_tracks(), &matches)?;
+            dump.frame(
+                index,
+                time_s,
+                mot.counted_truth(),
+                mot.counted_tracks(),
+                &matches,
+            )?;
         }
         if args.plot.is_some() {
             frames.push(FramePoints::new(truth, &scan.tracks, &matches));
@@ -262,13 +268,19 @@ impl Dump {
                 m.track.id, m.truth.id, m.track.x_m, m.track.y_m
             ))?;
         }
-        for p in truth.iter().filter(|p| matches.iter().all(|m| m.truth.id != p.id)) {
+        for p in truth
+            .iter()
+            .filter(|p| matches.iter().all(|m| m.truth.id != p.id))
+        {
             self.write(format_args!(
                 "{scan},{time_s:.3},miss,,{},{:.3},{:.3},\n",
                 p.id, p.x_m, p.y_m
             ))?;
         }
-        for t in tracks.iter().filter(|t| matches.iter().all(|m| m.track.id != t.id)) {
+        for t in tracks
+            .iter()
+            .filter(|t| matches.iter().all(|m| m.track.id != t.id))
+        {
             self.write(format_args!(
                 "{scan},{time_s:.3},fp,{},,{:.3},{:.3},\n",
                 t.id, t.x_m, t.y_m

@@ -261,7 +261,11 @@ impl Tracker {
             }
         }
         self.lost.advance(dt_s, config);
-        for track in self.tracks.iter().filter(|t| t.missed_scans >= config.max_misses) {
+        for track in self
+            .tracks
+            .iter()
+            .filter(|t| t.missed_scans >= config.max_misses)
+        {
             self.lost.remember(track, config);
         }
         self.tracks.retain(|t| t.missed_scans < config.max_misses);
@@ -345,4 +349,46 @@ fn write_fault(out: &mut TrackedObstacles) {
     out.dt_s = 0.0;
     out.major = selection::nothing_near();
     free_space::empty(&mut out.free_space);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Point2;
+    use segmentation::Cluster;
+
+    fn track_at(id: u32, x: f64, walker: bool, config: &TrackingConfig) -> TrackState {
+        let cluster = Cluster {
+            first_beam: 0,
+            beam_count: 3,
+            center: Point2::new(x, 0.0),
+            radius_m: 0.05,
+            occluded: false,
+            ground: Default::default(),
+            legs: false,
+        };
+        let mut track = TrackState::start(id, 0, &cluster, config);
+        track.has_moved = walker;
+        track
+    }
+
+    #[test]
+    fn the_other_leg_of_a_walker_is_marked_only_with_leg_pairing() {
+        let mut config = TrackingConfig {
+            leg_radius_max_m: 0.15,
+            ..TrackingConfig::default()
+        };
+        let mut tracks = [
+            track_at(0, 1.0, true, &config),
+            track_at(1, 1.3, false, &config),
+            track_at(2, 3.0, false, &config),
+        ];
+        mark_beside_walkers(&mut tracks, &config);
+        let marked: Vec<bool> = tracks.iter().map(|t| t.beside_walker).collect();
+        assert_eq!(marked, [false, true, false]);
+
+        config.leg_radius_max_m = 0.0;
+        mark_beside_walkers(&mut tracks, &config);
+        assert!(tracks.iter().all(|t| !t.beside_walker));
+    }
 }
