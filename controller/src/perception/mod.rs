@@ -13,14 +13,19 @@
 //! 4. **ego-motion**: centres move into the odometry frame with the robot pose.
 //! 5. **Association**: nearest track-cluster pairs first within the gate;
 //!    leftover clusters start tracks, nearest to the robot first; a track missed
-//!    `max_misses` scans in a row is dropped. Ids are never reused, not even
-//!    across [`Tracker::reset`].
-//! 6. **Moving or stationary**: displacement over the motion window and speed,
-//!    with hysteresis. A track must also have been seen whole (no end of its
-//!    cluster hidden behind something nearer or beyond the field of view) over
-//!    the whole window before it can become moving: the centre of a partly
-//!    hidden object, such as a piece of wall in the shadow of a passing
-//!    obstacle, slides with the shadow.
+//!    `max_misses` scans in a row is dropped. A dropped walker is remembered
+//!    `reacquire_scans` scans (`lost`): a track starting near where it was
+//!    going takes up its id and stays a walker. Other ids are never reused,
+//!    not even across [`Tracker::reset`].
+//! 6. **Moving, stopped or static**: displacement over the motion window and
+//!    speed, with hysteresis. A track must also have been seen whole (no end
+//!    of its cluster hidden behind something nearer or beyond the field of
+//!    view) over the whole window before it can become moving: the centre of
+//!    a partly hidden object, such as a piece of wall in the shadow of a
+//!    passing obstacle, slides with the shadow. With the static map, a
+//!    track that came into free space moves at once when it is a pair of
+//!    legs or has moved `free_start_m`, unless it lies beside a walker (its
+//!    other leg). A walker standing is `stopped`; one that never moved `static`.
 //! 7. **Velocity and prediction**: finite difference (paper Eq. 3) or a
 //!    constant-velocity Kalman filter ([`Estimator`]); `p^(n+1) = p^n + v * dt`
 //!    (Eq. 4) with `dt` the time since the previous scan (0 for a first scan,
@@ -66,6 +71,7 @@ mod beams;
 mod config;
 mod estimator;
 mod free_space;
+mod lost;
 mod motion;
 mod segmentation;
 mod selection;
@@ -85,6 +91,7 @@ use crate::geometry::RobotState;
 use crate::robot::RobotParams;
 use association::Association;
 use beams::{Beams, Frame};
+use lost::LostWalkers;
 use segmentation::Segmentation;
 use selection::RobotNow;
 use static_cells::StaticCells;
@@ -102,6 +109,7 @@ pub struct Tracker {
     static_map: StaticMap,
     static_cells: StaticCells,
     tracks: Vec<TrackState>,
+    lost: LostWalkers,
     next_id: u32,
     last_scan_time_ns: Option<u64>,
 }
@@ -122,6 +130,7 @@ impl Tracker {
             segmentation,
             association,
             tracks: Vec::with_capacity(MAX_TRACKS),
+            lost: LostWalkers::new(),
             next_id: 0,
             last_scan_time_ns: None,
         }
@@ -136,6 +145,7 @@ impl Tracker {
     /// first scan. Ids keep counting, so none is ever reused.
     pub fn reset(&mut self) {
         self.tracks.clear();
+        self.lost.clear();
         self.static_map.clear();
         self.static_cells.clear();
         self.last_scan_time_ns = None;
@@ -163,6 +173,7 @@ impl Tracker {
                 if dt_s > self.config.max_scan_gap_s {
                     // Positions and velocities from before the gap mean nothing now.
                     self.tracks.clear();
+                    self.lost.clear();
                     self.static_map.clear();
                     self.static_cells.clear();
                     0.0
@@ -249,6 +260,14 @@ impl Tracker {
                 None => track.miss(),
             }
         }
+        self.lost.advance(dt_s, config);
+        for track in self
+            .tracks
+            .iter()
+            .filter(|t| t.missed_scans >= config.max_misses)
+        {
+            self.lost.remember(track, config);
+        }
         self.tracks.retain(|t| t.missed_scans < config.max_misses);
 
         let mut truncated = 0;
@@ -257,13 +276,20 @@ impl Tracker {
             .unmatched_nearest_first(clusters, robot.pose.position());
         for &c in unmatched {
             if self.tracks.len() < MAX_TRACKS {
-                self.tracks
-                    .push(TrackState::start(self.next_id, c, &clusters[c], config));
-                self.next_id = self.next_id.wrapping_add(1);
+                let mut track = TrackState::start(self.next_id, c, &clusters[c], config);
+                match self.lost.take_up(clusters[c].center, config) {
+                    Some(id) => {
+                        track.id = id;
+                        track.has_moved = true;
+                    }
+                    None => self.next_id = self.next_id.wrapping_add(1),
+                }
+                self.tracks.push(track);
             } else {
                 truncated += 1;
             }
         }
+        mark_beside_walkers(&mut self.tracks, config);
         for track in &mut self.tracks {
             track.classify(config);
         }
@@ -292,6 +318,23 @@ impl Tracker {
     }
 }
 
+/// Marks the tracks that never moved and lie within `walker_exclusion_m`
+/// of a walker (with leg pairing on): a walker's other leg, not a second
+/// walker. Quadratic in the tracks, no allocation.
+fn mark_beside_walkers(tracks: &mut [TrackState], config: &TrackingConfig) {
+    let on = config.leg_radius_max_m > 0.0 && config.walker_exclusion_m > 0.0;
+    let limit_sq = config.walker_exclusion_m * config.walker_exclusion_m;
+    for i in 0..tracks.len() {
+        let track = &tracks[i];
+        let beside = on
+            && !track.has_moved
+            && tracks.iter().any(|other| {
+                other.has_moved && (other.position() - track.position()).norm_squared() <= limit_sq
+            });
+        tracks[i].beside_walker = beside;
+    }
+}
+
 /// The output for a scan that could not be used: no tracks, nothing near, no
 /// free space, every number finite.
 fn write_fault(out: &mut TrackedObstacles) {
@@ -306,4 +349,46 @@ fn write_fault(out: &mut TrackedObstacles) {
     out.dt_s = 0.0;
     out.major = selection::nothing_near();
     free_space::empty(&mut out.free_space);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Point2;
+    use segmentation::Cluster;
+
+    fn track_at(id: u32, x: f64, walker: bool, config: &TrackingConfig) -> TrackState {
+        let cluster = Cluster {
+            first_beam: 0,
+            beam_count: 3,
+            center: Point2::new(x, 0.0),
+            radius_m: 0.05,
+            occluded: false,
+            ground: Default::default(),
+            legs: false,
+        };
+        let mut track = TrackState::start(id, 0, &cluster, config);
+        track.has_moved = walker;
+        track
+    }
+
+    #[test]
+    fn the_other_leg_of_a_walker_is_marked_only_with_leg_pairing() {
+        let mut config = TrackingConfig {
+            leg_radius_max_m: 0.15,
+            ..TrackingConfig::default()
+        };
+        let mut tracks = [
+            track_at(0, 1.0, true, &config),
+            track_at(1, 1.3, false, &config),
+            track_at(2, 3.0, false, &config),
+        ];
+        mark_beside_walkers(&mut tracks, &config);
+        let marked: Vec<bool> = tracks.iter().map(|t| t.beside_walker).collect();
+        assert_eq!(marked, [false, true, false]);
+
+        config.leg_radius_max_m = 0.0;
+        mark_beside_walkers(&mut tracks, &config);
+        assert!(tracks.iter().all(|t| !t.beside_walker));
+    }
 }
