@@ -52,7 +52,11 @@ impl CycleStats {
     /// Starts a cycle that woke for `deadline_ns` (its tick, or its input's
     /// publish time for event-driven stages).
     pub fn begin(&mut self, deadline_ns: u64) -> Cycle {
-        let woke_ns = monotonic_ns();
+        self.begin_at(monotonic_ns(), deadline_ns)
+    }
+
+    /// Starts a cycle that woke at `woke_ns` for `deadline_ns`.
+    pub fn begin_at(&mut self, woke_ns: u64, deadline_ns: u64) -> Cycle {
         Cycle {
             woke_ns,
             lateness_ns: woke_ns.saturating_sub(deadline_ns),
@@ -84,7 +88,26 @@ impl CycleStats {
         origin_latency_ns: u64,
         origin_scan: (u64, u64),
     ) -> StageTiming {
-        let end_ns = self.output_ns.take().unwrap_or_else(monotonic_ns);
+        self.end_at(
+            monotonic_ns,
+            cycle,
+            input_latency_ns,
+            origin_latency_ns,
+            origin_scan,
+        )
+    }
+
+    /// As [`Self::end`], with `now_ns` read for the end of a cycle that
+    /// published nothing.
+    pub fn end_at(
+        &mut self,
+        now_ns: impl FnOnce() -> u64,
+        cycle: Cycle,
+        input_latency_ns: u64,
+        origin_latency_ns: u64,
+        origin_scan: (u64, u64),
+    ) -> StageTiming {
+        let end_ns = self.output_ns.take().unwrap_or_else(now_ns);
         let run_ns = end_ns.saturating_sub(cycle.woke_ns);
         if run_ns > self.period_ns {
             self.timing.overruns += 1;

@@ -216,6 +216,18 @@ impl Deadline {
         Ok(())
     }
 
+    /// Stops the timer: it fires no more until armed again.
+    pub fn disarm(&mut self) -> Result<(), TickerError> {
+        self.timer.unset()?;
+        self.armed_for_ns = None;
+        Ok(())
+    }
+
+    /// The deadline it is armed for, monotonic ns.
+    pub fn armed_for_ns(&self) -> Option<u64> {
+        self.armed_for_ns
+    }
+
     /// Consumes an expiry: returns the deadline that passed, if it did.
     pub fn take(&mut self) -> Option<u64> {
         let _ = self.timer.wait();

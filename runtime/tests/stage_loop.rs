@@ -1,0 +1,126 @@
+//! The runtime's stage loop over real timers: ticks and deadlines reach the
+//! stage's handlers as cycles, the loop ends when the stage is finished,
+//! and a wake-up allocates nothing (counted with `allocation-counter`: a
+//! run of many cycles allocates exactly what a run of few does, the
+//! start-up's).
+
+use ipc_types::{ServiceId, StageTiming};
+use runtime::clock::MonotonicClock;
+use runtime::cycle::CycleStats;
+use runtime::stage::{Cx, CycleSink, LoopError, Stage, StageLoop, Tick};
+
+const MS: u64 = 1_000_000;
+
+/// Ticks every millisecond; a deadline 2.5 ms after each deadline cycle.
+struct Metronome {
+    ticks: u64,
+    deadlines: u64,
+    stop_after_ticks: u64,
+    next_deadline_ns: u64,
+    stopped: bool,
+}
+
+impl Metronome {
+    fn new(stop_after_ticks: u64) -> Self {
+        Self {
+            ticks: 0,
+            deadlines: 0,
+            stop_after_ticks,
+            next_deadline_ns: runtime::clock::monotonic_ns() + 5 * MS / 2,
+            stopped: false,
+        }
+    }
+}
+
+impl Stage for Metronome {
+    type Error = LoopError;
+
+    fn tick_period_ns(&self) -> Option<u64> {
+        Some(MS)
+    }
+
+    fn next_deadline_ns(&self) -> Option<u64> {
+        Some(self.next_deadline_ns)
+    }
+
+    fn on_tick(&mut self, _tick: Tick, cx: &mut Cx<'_>) -> Result<(), LoopError> {
+        self.ticks += 1;
+        cx.end(0, 0, (self.ticks, 0))
+    }
+
+    fn on_deadline(&mut self, deadline_ns: u64, cx: &mut Cx<'_>) -> Result<(), LoopError> {
+        self.deadlines += 1;
+        cx.stats().deadline_missed();
+        self.next_deadline_ns = deadline_ns.max(cx.now_ns()) + 5 * MS / 2;
+        cx.end(0, 0, (0, 0))
+    }
+
+    fn finished(&self) -> bool {
+        self.ticks >= self.stop_after_ticks
+    }
+
+    fn stop(&mut self, _cx: &mut Cx<'_>) -> Result<(), LoopError> {
+        self.stopped = true;
+        Ok(())
+    }
+}
+
+/// Keeps the newest timing message and a count, in place.
+#[derive(Default)]
+struct Latest {
+    count: u64,
+    latest: StageTiming,
+}
+
+impl CycleSink for Latest {
+    fn finished(&mut self, timing: &StageTiming) -> Result<(), LoopError> {
+        self.count += 1;
+        self.latest = *timing;
+        Ok(())
+    }
+}
+
+fn run(ticks: u64) -> (Metronome, Latest) {
+    let mut stage = Metronome::new(ticks);
+    let mut sink = Latest::default();
+    let mut stage_loop = StageLoop::new(CycleStats::new(ServiceId::Lidar, MS), None).unwrap();
+    stage_loop
+        .run(&mut stage, &MonotonicClock, &mut sink)
+        .unwrap();
+    (stage, sink)
+}
+
+#[test]
+fn ticks_and_deadlines_are_cycles_until_the_stage_is_finished() {
+    let (stage, sink) = run(40);
+    assert_eq!(stage.ticks, 40);
+    assert!(stage.stopped);
+    assert!(stage.deadlines >= 5, "{} deadlines", stage.deadlines);
+    assert_eq!(sink.count, stage.ticks + stage.deadlines);
+    assert_eq!(sink.latest.cycle, sink.count);
+    assert_eq!(sink.latest.deadline_misses, stage.deadlines);
+}
+
+#[test]
+fn a_wake_up_of_the_stage_loop_allocates_nothing() {
+    let one_box = allocation_counter::measure(|| drop(std::hint::black_box(Box::new(1u8))));
+    assert_eq!(
+        one_box.count_total, 1,
+        "the counting allocator is installed"
+    );
+    let _ = run(5);
+    let few = allocation_counter::measure(|| {
+        let _ = run(5);
+    });
+    let mut cycles = 0;
+    let many = allocation_counter::measure(|| {
+        let (_, sink) = run(200);
+        cycles = sink.count;
+    });
+    assert!(cycles >= 200);
+    assert_eq!(
+        many.count_total, few.count_total,
+        "{} allocations in {cycles} cycles against {} in a short run",
+        many.count_total, few.count_total
+    );
+}
