@@ -349,8 +349,9 @@ pub struct TrackedObstacles {
     /// Of those, beams with a finite reading below the range minimum:
     /// something too close to measure (or a driver's zero for "no reading").
     pub near_beams: u32,
-    /// Padding to keep the layout explicit; always 0.
-    pub reserved: u32,
+    /// The period of the scans the list was built from, s (0 when the scans
+    /// did not say): the period the next stage's input deadline counts in.
+    pub scan_period_s: f32,
     /// Robot pose at scan time in the odometry frame: x, m.
     pub robot_x_m: f64,
     /// Robot pose at scan time: y, m.

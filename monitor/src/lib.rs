@@ -39,14 +39,16 @@
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use hdrhistogram::Histogram;
 use ipc_types::{ServiceId, StageTiming, topic};
-use runtime::clock::monotonic_ns;
-use runtime::ipc::{Bus, BusError};
-use runtime::ticker::{Ticker, TickerError};
-use runtime::waiter::{Waiter, WaiterError, Wake};
+use runtime::clock::{MonotonicClock, monotonic_ns};
+use runtime::cycle::CycleStats;
+use runtime::ipc::{Bus, BusError, TopicSubscriber};
+use runtime::stage::{Cx, LoopError, NoSink, Stage, StageLoop, Tick};
+use runtime::ticker::TickerError;
+use runtime::waiter::WaiterError;
 use serde::{Deserialize, Serialize};
 
 pub mod prometheus;
@@ -233,6 +235,16 @@ pub enum MonitorError {
         /// What went wrong.
         reason: String,
     },
+}
+
+impl From<LoopError> for MonitorError {
+    fn from(error: LoopError) -> Self {
+        match error {
+            LoopError::Waiter(e) => Self::Waiter(e),
+            LoopError::Ticker(e) => Self::Ticker(e),
+            LoopError::Bus(e) => Self::Bus(e),
+        }
+    }
 }
 
 /// Latencies up to a minute are recorded at three significant digits.
@@ -481,15 +493,15 @@ pub struct MonitorConfig {
 /// How often the monitor drains the timing topic, ns.
 pub const DRAIN_PERIOD_NS: u64 = 100_000_000;
 
+/// How often it refreshes the live view, the report and the endpoint, ns.
+const REFRESH_PERIOD_NS: u64 = 1_000_000_000;
+
 /// The monitor process: collects until SIGINT or SIGTERM, refreshing the
 /// live view and the report once a second; writes the report one last time
-/// on the way out and returns it.
+/// on the way out and returns it. It runs on the runtime's stage loop,
+/// ticking every [`DRAIN_PERIOD_NS`]; its own cycles are not reported.
 pub fn run(prefix: &str, config: &MonitorConfig) -> Result<Report, MonitorError> {
     let bus = Bus::open(prefix, "monitor")?;
-    let mut timing = bus.subscriber::<StageTiming>(topic::TIMING)?;
-    let mut waiter = Waiter::new()?;
-    let mut ticker = Ticker::new(DRAIN_PERIOD_NS)?;
-    waiter.watch(&ticker, 1)?;
     let report_path = config.report_dir.as_ref().map(|d| report_file(d));
     if let Some(dir) = &config.report_dir {
         std::fs::create_dir_all(dir).map_err(|e| MonitorError::Report {
@@ -501,51 +513,88 @@ pub fn run(prefix: &str, config: &MonitorConfig) -> Result<Report, MonitorError>
         Some(address) => Some(prometheus::Endpoint::open(address)?),
         None => None,
     };
-    let live = config.live;
-    let terminal = std::io::stdout().is_terminal();
-    let mut collector = Collector::default();
-    let started = Instant::now();
-    let cpu_at_start = process_cpu_s();
-    let mut last_refresh = Instant::now();
-    loop {
-        match waiter.wait()? {
-            Wake::Terminate => break,
-            Wake::Ready(_) => {
-                let _ = ticker.take();
-            }
+    let mut stage = MonitorStage {
+        timing: bus.subscriber::<StageTiming>(topic::TIMING)?,
+        collector: Collector::default(),
+        report_path,
+        endpoint,
+        live: config.live,
+        terminal: std::io::stdout().is_terminal(),
+        started: Instant::now(),
+        cpu_at_start: process_cpu_s(),
+        last_refresh_ns: monotonic_ns(),
+        final_report: None,
+    };
+    let stats = CycleStats::new(ServiceId::Monitor, DRAIN_PERIOD_NS);
+    StageLoop::new(stats, None)?.run(&mut stage, &MonotonicClock, &mut NoSink)?;
+    Ok(stage.final_report.unwrap_or_default())
+}
+
+/// The monitor's stage: drain the timing topic each tick, refresh once a
+/// second, the final report on stop.
+struct MonitorStage {
+    timing: TopicSubscriber<StageTiming>,
+    collector: Collector,
+    report_path: Option<PathBuf>,
+    endpoint: Option<prometheus::Endpoint>,
+    live: bool,
+    terminal: bool,
+    started: Instant,
+    cpu_at_start: f64,
+    last_refresh_ns: u64,
+    final_report: Option<Report>,
+}
+
+impl MonitorStage {
+    fn cpu_percent(&self) -> f64 {
+        100.0 * (process_cpu_s() - self.cpu_at_start)
+            / self.started.elapsed().as_secs_f64().max(1e-9)
+    }
+}
+
+impl Stage for MonitorStage {
+    type Error = MonitorError;
+
+    fn tick_period_ns(&self) -> Option<u64> {
+        Some(DRAIN_PERIOD_NS)
+    }
+
+    fn on_tick(&mut self, _tick: Tick, cx: &mut Cx<'_>) -> Result<(), MonitorError> {
+        let second = self.collector.second();
+        while let Some(message) = self.timing.receive()? {
+            self.collector.record(message.message(), second);
         }
-        let second = collector.second();
-        while let Some(message) = timing.receive()? {
-            collector.record(message.message(), second);
-        }
-        if last_refresh.elapsed() >= Duration::from_secs(1) {
-            last_refresh = Instant::now();
-            let mut report = collector.report();
-            report.monitor_cpu_percent = 100.0 * (process_cpu_s() - cpu_at_start)
-                / started.elapsed().as_secs_f64().max(1e-9);
-            if live {
-                if terminal {
+        let now_ns = cx.now_ns();
+        if now_ns.saturating_sub(self.last_refresh_ns) >= REFRESH_PERIOD_NS {
+            self.last_refresh_ns = now_ns;
+            let mut report = self.collector.report();
+            report.monitor_cpu_percent = self.cpu_percent();
+            if self.live {
+                if self.terminal {
                     // Clear the screen and redraw from the top.
                     print!("\x1b[2J\x1b[H");
                 }
                 println!("{}", table(&report));
             }
-            if let Some(path) = &report_path {
+            if let Some(path) = &self.report_path {
                 report.write(path)?;
             }
-            if let Some(endpoint) = &endpoint {
-                endpoint.update(&collector, &report);
+            if let Some(endpoint) = &self.endpoint {
+                endpoint.update(&self.collector, &report);
             }
         }
+        Ok(())
     }
-    let _ = monotonic_ns();
-    let mut report = collector.final_report();
-    report.monitor_cpu_percent =
-        100.0 * (process_cpu_s() - cpu_at_start) / started.elapsed().as_secs_f64().max(1e-9);
-    if let Some(path) = &report_path {
-        report.write(path)?;
+
+    fn stop(&mut self, _cx: &mut Cx<'_>) -> Result<(), MonitorError> {
+        let mut report = self.collector.final_report();
+        report.monitor_cpu_percent = self.cpu_percent();
+        if let Some(path) = &self.report_path {
+            report.write(path)?;
+        }
+        self.final_report = Some(report);
+        Ok(())
     }
-    Ok(report)
 }
 
 /// The report file inside a report directory.

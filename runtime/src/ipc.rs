@@ -120,8 +120,20 @@ const MAX_NODES: usize = 32;
 pub struct Bus {
     node: Node<ipc::Service>,
     prefix: String,
+    /// The topics this process opened ports on, in order (start-up only).
+    opened: std::sync::Mutex<Vec<OpenedPort>>,
     // Declared after `node`, so it runs once the node is gone.
     _last_out: RemoveGlobalSegmentWhenLast,
+}
+
+/// A port a process opened: what a stage's declared topics are checked
+/// against.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub enum OpenedPort {
+    /// A subscriber on the topic.
+    Subscriber(String),
+    /// A publisher on the topic.
+    Publisher(String),
 }
 
 /// Removes the set's node-counter segment when the process that drops it
@@ -163,6 +175,7 @@ impl Bus {
         Ok(Self {
             node,
             prefix: prefix.to_string(),
+            opened: std::sync::Mutex::new(Vec::new()),
             _last_out: RemoveGlobalSegmentWhenLast {
                 prefix: prefix.to_string(),
             },
@@ -172,6 +185,17 @@ impl Bus {
     /// The service set's prefix.
     pub fn prefix(&self) -> &str {
         &self.prefix
+    }
+
+    /// The ports opened through this bus so far, in order.
+    pub fn opened(&self) -> Vec<OpenedPort> {
+        self.opened.lock().map(|o| o.clone()).unwrap_or_default()
+    }
+
+    fn record(&self, port: OpenedPort) {
+        if let Ok(mut opened) = self.opened.lock() {
+            opened.push(port);
+        }
     }
 
     /// The iceoryx2 node.
@@ -243,6 +267,7 @@ impl Bus {
             .notifier_builder()
             .create()
             .map_err(|e| port_error("notifier", format!("{e:?}")))?;
+        self.record(OpenedPort::Publisher(topic_name.to_string()));
         Ok(TopicPublisher {
             publisher,
             notifier,
@@ -270,6 +295,7 @@ impl Bus {
             .listener_builder()
             .create()
             .map_err(|e| port_error("listener", format!("{e:?}")))?;
+        self.record(OpenedPort::Subscriber(topic_name.to_string()));
         Ok(TopicSubscriber {
             subscriber,
             listener,

@@ -83,10 +83,11 @@ impl CycleSink for Latest {
 fn run(ticks: u64) -> (Metronome, Latest) {
     let mut stage = Metronome::new(ticks);
     let mut sink = Latest::default();
-    let mut stage_loop = StageLoop::new(CycleStats::new(ServiceId::Lidar, MS), None).unwrap();
+    let mut stage_loop = StageLoop::new(CycleStats::new(ServiceId::Lidar, MS), None)
+        .expect("a waiter on this machine");
     stage_loop
         .run(&mut stage, &MonotonicClock, &mut sink)
-        .unwrap();
+        .expect("the loop runs to the stage's end");
     (stage, sink)
 }
 

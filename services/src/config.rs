@@ -611,52 +611,15 @@ impl Service {
         }
     }
 
-    /// The topics it subscribes to under `config`.
+    /// The topics it subscribes to under `config`: what its stage declares
+    /// ([`crate::stages::ports`]).
     pub fn subscribes(self, config: &ServiceConfig) -> Vec<&'static str> {
-        match self {
-            Service::Lidar => match config.lidar.driver {
-                DriverKind::Sim => vec![topic::SIM_WHEEL_CMD, topic::ODOM],
-                DriverKind::Replay
-                | DriverKind::Rplidar
-                | DriverKind::Hokuyo
-                | DriverKind::Ros2 => vec![],
-            },
-            Service::Tracker => vec![topic::SCAN, topic::ODOM],
-            Service::FuzzyController => vec![topic::OBSTACLES, topic::ODOM],
-            Service::Actuator => match config.actuator.backend {
-                BackendKind::Sim => vec![topic::CMD, topic::SIM_WHEEL_STATE],
-                BackendKind::None
-                | BackendKind::RoboClaw
-                | BackendKind::Odrive
-                | BackendKind::Ros2 => {
-                    vec![topic::CMD]
-                }
-            },
-        }
+        crate::stages::ports(self, config).subscribes
     }
 
-    /// The topics it publishes under `config`.
+    /// The topics it publishes under `config`: what its stage declares.
     pub fn publishes(self, config: &ServiceConfig) -> Vec<&'static str> {
-        match self {
-            Service::Lidar => match config.lidar.driver {
-                DriverKind::Sim => vec![
-                    topic::SCAN,
-                    topic::SIM_WHEEL_STATE,
-                    topic::SIM_MOTOR,
-                    topic::SIM_STATUS,
-                ],
-                DriverKind::Replay => vec![topic::SCAN, topic::ODOM, topic::SIM_STATUS],
-                DriverKind::Rplidar | DriverKind::Hokuyo => vec![topic::SCAN],
-                DriverKind::Ros2 => vec![topic::SCAN, topic::ODOM],
-            },
-            Service::Tracker => vec![topic::OBSTACLES],
-            Service::FuzzyController => vec![topic::CMD],
-            Service::Actuator => match config.actuator.backend {
-                BackendKind::Sim => vec![topic::ODOM, topic::ACTUATOR, topic::SIM_WHEEL_CMD],
-                BackendKind::None | BackendKind::Ros2 => vec![topic::ACTUATOR],
-                BackendKind::RoboClaw | BackendKind::Odrive => vec![topic::ODOM, topic::ACTUATOR],
-            },
-        }
+        crate::stages::ports(self, config).publishes
     }
 }
 

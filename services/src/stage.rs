@@ -1,18 +1,20 @@
-//! What every stage process does around its loop: real-time setup, the bus,
-//! the waiter, the timing topic, systemd readiness and watchdog, logging of
-//! what the system refused.
+//! What every stage process does around its [`Stage`]: real-time setup, the
+//! bus, the timing topic and systemd watchdog ([`Health`]), logging of what
+//! the system refused; then the runtime's [`StageLoop`] runs the stage on
+//! the monotonic clock. And [`Ports`], the topics each stage declares.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-
-use ipc_types::{StageTiming, topic};
-
-use crate::config::{Service, ServiceConfig};
-use runtime::cycle::{Cycle, CycleStats};
-use runtime::ipc::{Bus, BusError, TopicPublisher};
+use ipc_types::ServiceId;
+use runtime::clock::MonotonicClock;
+use runtime::cycle::CycleStats;
+use runtime::health::Health;
+use runtime::ipc::{Bus, BusError};
 use runtime::realtime;
+use runtime::stage::{LoopError, Stage, StageLoop};
 use runtime::ticker::TickerError;
-use runtime::waiter::{Waiter, WaiterError};
+use runtime::waiter::WaiterError;
+
+use crate::LogDrops;
+use crate::config::{Service, ServiceConfig};
 
 /// Why a stage stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -43,31 +45,46 @@ pub enum StageError {
     Ros2(#[from] ros2_link::node::LinkError),
 }
 
-/// The parts of a running stage besides its own ports.
+impl From<LoopError> for StageError {
+    fn from(error: LoopError) -> Self {
+        match error {
+            LoopError::Waiter(e) => Self::Waiter(e),
+            LoopError::Ticker(e) => Self::Ticker(e),
+            LoopError::Bus(e) => Self::Bus(e),
+        }
+    }
+}
+
+/// The topics a stage subscribes to and publishes under one configuration
+/// (its driver's or backend's included): declared once, by the stage's
+/// module, and read by the wiring check and the launcher
+/// ([`Service::subscribes`], [`Service::publishes`]).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Ports {
+    /// Topics it reads.
+    pub subscribes: Vec<&'static str>,
+    /// Topics it writes.
+    pub publishes: Vec<&'static str>,
+}
+
+/// A stage process set up to run: real-time settings applied, its node on
+/// the bus, its health reporting started.
 pub struct StageRuntime {
-    /// The process's node and topics.
+    /// The process's node, which the stage opens its ports on.
     pub bus: Bus,
-    /// What the loop sleeps on.
-    pub waiter: Waiter,
-    /// Cycle timing and health counters.
-    pub stats: CycleStats,
-    timing: TopicPublisher<StageTiming>,
-    heartbeat: Arc<AtomicU64>,
+    service: Service,
+    health: Health,
     injected_delay: Option<std::time::Duration>,
-    watchdog_stop: Arc<AtomicBool>,
-    watchdog: Option<std::thread::JoinHandle<()>>,
-    log_drops: Option<Arc<AtomicU64>>,
 }
 
 impl StageRuntime {
     /// Sets up `service`: applies its real-time settings (warning about what
-    /// is refused), opens the bus, and starts the systemd watchdog thread.
-    /// `period_ns` is the cycle time an overrun is measured against.
+    /// is refused), opens the bus, the timing topic and the systemd
+    /// watchdog.
     pub fn start(
         service: Service,
         config: &ServiceConfig,
-        period_ns: u64,
-        log_drops: Option<Arc<AtomicU64>>,
+        log_drops: LogDrops,
     ) -> Result<Self, StageError> {
         let rt = match service {
             Service::Lidar => &config.realtime.lidar,
@@ -86,89 +103,31 @@ impl StageRuntime {
             "started"
         );
         let bus = Bus::open(&config.prefix, service.name())?;
-        let timing = bus.publisher::<StageTiming>(topic::TIMING)?;
-        let waiter = Waiter::new()?;
-        let heartbeat = Arc::new(AtomicU64::new(0));
-        let watchdog_stop = Arc::new(AtomicBool::new(false));
-        let watchdog = spawn_systemd_watchdog(Arc::clone(&heartbeat), Arc::clone(&watchdog_stop));
+        let health = Health::start(&bus, log_drops)?;
         Ok(Self {
             bus,
-            waiter,
-            stats: CycleStats::new(service.id(), period_ns),
-            timing,
-            heartbeat,
+            service,
+            health,
             injected_delay: config.faults.delay(service),
-            watchdog_stop,
-            watchdog,
-            log_drops,
         })
     }
 
-    /// Sleeps for the delay `[faults]` injects into this service, if any: a
-    /// test's way to make one stage slow on purpose. Called right after a
-    /// wake-up, before the input is read.
-    pub fn injected_delay(&self) {
-        if let Some(delay) = self.injected_delay {
-            std::thread::sleep(delay);
-        }
+    /// The id the stage's timing messages carry.
+    pub fn id(&self) -> ServiceId {
+        self.service.id()
     }
 
-    /// Ends `cycle`, publishes its timing message and feeds the watchdog.
-    pub fn finish_cycle(
+    /// Runs `stage` until SIGINT or SIGTERM; a cycle longer than
+    /// `period_ns` counts as an overrun.
+    pub fn run<S: Stage<Error = StageError>>(
         &mut self,
-        cycle: Cycle,
-        input_latency_ns: u64,
-        origin_latency_ns: u64,
-        origin_scan: (u64, u64),
+        stage: &mut S,
+        period_ns: u64,
     ) -> Result<(), StageError> {
-        if let Some(drops) = &self.log_drops {
-            self.stats.set_log_drops(drops.load(Ordering::Relaxed));
-        }
-        let timing = self
-            .stats
-            .end(cycle, input_latency_ns, origin_latency_ns, origin_scan);
-        self.timing.publish(|message| {
-            let header = message.header;
-            *message = timing;
-            message.header.origin_scan_seq =
-                header.origin_scan_seq.max(timing.header.origin_scan_seq);
-        })?;
-        self.heartbeat.fetch_add(1, Ordering::Relaxed);
+        let stats = CycleStats::new(self.service.id(), period_ns);
+        let mut stage_loop = StageLoop::new(stats, self.injected_delay)?;
+        stage_loop.run(stage, &MonotonicClock, &mut self.health)?;
+        tracing::info!("stopping");
         Ok(())
     }
-}
-
-impl Drop for StageRuntime {
-    fn drop(&mut self) {
-        self.watchdog_stop.store(true, Ordering::Relaxed);
-        if let Some(thread) = self.watchdog.take() {
-            let _ = thread.join();
-        }
-    }
-}
-
-/// Tells systemd the service is ready, and, if the unit has a watchdog,
-/// pings it from a helper thread for as long as the loop keeps cycling (so
-/// the socket write happens off the loop thread). A loop that hangs stops
-/// the pings and systemd restarts the service.
-fn spawn_systemd_watchdog(
-    heartbeat: Arc<AtomicU64>,
-    stop: Arc<AtomicBool>,
-) -> Option<std::thread::JoinHandle<()>> {
-    let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
-    let interval = sd_notify::watchdog_enabled()? / 2;
-    std::thread::Builder::new()
-        .name("systemd-watchdog".into())
-        .spawn(move || {
-            let mut last = heartbeat.load(Ordering::Relaxed);
-            while !stop.load(Ordering::Relaxed) {
-                std::thread::sleep(interval);
-                let now = heartbeat.load(Ordering::Relaxed);
-                if now != last {
-                    let _ = sd_notify::notify(&[sd_notify::NotifyState::Watchdog]);
-                    last = now;
-                }
-            }
-        })
-        .ok()
 }

@@ -21,17 +21,14 @@ use crate::backends::odrive::OdriveBackend;
 use crate::backends::roboclaw::RoboClawBackend;
 use crate::backends::ros2::Ros2Backend;
 use crate::config::{BackendKind, Service, ServiceConfig};
-use crate::stage::{StageError, StageRuntime};
-use runtime::clock::{monotonic_ns, s_to_ns};
+use crate::stage::{Ports, StageError, StageRuntime};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::ipc;
+use runtime::clock::s_to_ns;
 use runtime::ipc::{Bus, TopicPublisher, TopicSubscriber};
-use runtime::ticker::{Deadline, Ticker};
-use runtime::waiter::Wake;
+use runtime::stage::{Cx, Stage, Tick};
 
 use super::{robot_params, start_pose};
-
-const COMMAND: u64 = 1;
-const TICK: u64 = 2;
-const TIMEOUT: u64 = 3;
 
 /// Where the wheel speeds go: one implementation per kind of robot base.
 pub trait WheelBackend {
@@ -242,97 +239,121 @@ impl Watchdog {
     }
 }
 
+/// The actuator's topics under `config`, its backend's included: the sim
+/// backend drives the sim driver's robot over the wheel topics; a hardware
+/// backend's encoders give odometry; no wheels, or a ROS 2 base that
+/// publishes its own odometry, give none.
+pub fn ports(config: &ServiceConfig) -> Ports {
+    match config.actuator.backend {
+        BackendKind::Sim => Ports {
+            subscribes: vec![topic::CMD, topic::SIM_WHEEL_STATE],
+            publishes: vec![topic::ODOM, topic::ACTUATOR, topic::SIM_WHEEL_CMD],
+        },
+        BackendKind::None | BackendKind::Ros2 => Ports {
+            subscribes: vec![topic::CMD],
+            publishes: vec![topic::ACTUATOR],
+        },
+        BackendKind::RoboClaw | BackendKind::Odrive => Ports {
+            subscribes: vec![topic::CMD],
+            publishes: vec![topic::ODOM, topic::ACTUATOR],
+        },
+    }
+}
+
 /// Runs the actuator until SIGINT or SIGTERM; on the way out the wheels
 /// are set to zero.
 pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError> {
-    let period_ns = s_to_ns(1.0 / config.actuator.rate_hz);
-    let mut rt = StageRuntime::start(Service::Actuator, config, period_ns, log_drops)?;
-    let mut commands = rt.bus.subscriber::<VelocityCommand>(topic::CMD)?;
-    let mut odometry = rt.bus.publisher::<Odometry>(topic::ODOM)?;
-    let mut states = rt.bus.publisher::<ActuatorState>(topic::ACTUATOR)?;
-    let mut backend: Box<dyn WheelBackend> = match config.actuator.backend {
-        BackendKind::Sim => Box::new(SimBackend::new(&rt.bus)?),
-        BackendKind::None => Box::new(NoBackend),
-        BackendKind::RoboClaw => Box::new(RoboClawBackend::new(&config.actuator)),
-        BackendKind::Odrive => Box::new(OdriveBackend::new(&config.actuator)),
-        BackendKind::Ros2 => Box::new(Ros2Backend::new(
-            &config.actuator.ros2,
-            robot_params(config)?.wheel_base_m,
-        )?),
-    };
-    let mut ticker = Ticker::new(period_ns)?;
-    // Fires exactly when the newest command times out, so the stop does not
-    // wait for the next tick.
-    let mut timeout = Deadline::new()?;
-    let timeout_ns = s_to_ns(config.timing.command_timeout_ms * 1e-3);
-    rt.waiter.watch(commands.listener(), COMMAND)?;
-    rt.waiter.watch(&ticker, TICK)?;
-    rt.waiter.watch(&timeout, TIMEOUT)?;
+    let mut rt = StageRuntime::start(Service::Actuator, config, log_drops)?;
+    let mut stage = ActuatorStage::new(config, &rt.bus)?;
+    let period_ns = stage.period_ns;
+    rt.run(&mut stage, period_ns)?;
+    tracing::info!("wheels set to zero");
+    Ok(())
+}
 
-    let robot = robot_params(config)?;
-    let start = start_pose(config)?;
-    let mut integrator = OdometryIntegrator::new(start, robot.wheel_base_m);
-    let mut last_measured_ns: Option<u64> = None;
-    let mut watchdog = Watchdog::new(timeout_ns, robot.max_wheel_speed_m_s, robot.max_accel_m_s2);
-    let mut measured = (0.0, 0.0);
+/// The actuator process's stage: the watchdog and the wheels, at a fixed
+/// rate and at once on each new command.
+pub struct ActuatorStage {
+    commands: TopicSubscriber<VelocityCommand>,
+    /// Odometry out, if the backend measures the wheels.
+    odometry: Option<TopicPublisher<Odometry>>,
+    states: TopicPublisher<ActuatorState>,
+    backend: Box<dyn WheelBackend>,
+    period_ns: u64,
+    integrator: OdometryIntegrator,
+    last_measured_ns: Option<u64>,
+    watchdog: Watchdog,
+    /// The wheel speeds measured last, m/s.
+    measured: (f64, f64),
+}
 
-    loop {
-        let wake = rt.waiter.wait()?;
-        if wake != Wake::Terminate {
-            rt.injected_delay();
-        }
-        let (cycle, input_latency_ns) = match wake {
-            Wake::Terminate => break,
-            Wake::Ready(COMMAND) => {
-                commands.clear_events();
-                let Some(latest) = commands.latest()? else {
-                    continue;
-                };
-                let cycle = rt.stats.begin(latest.message().header.publish_time_ns);
-                if !watchdog.command(latest.message()) {
-                    tracing::warn!(
-                        seq = latest.message().header.seq,
-                        "refused a command with invalid wheel speeds"
-                    );
-                }
-                (cycle, latest.latency_ns())
+impl ActuatorStage {
+    /// Opens the ports on `bus` and connects the backend of `config`.
+    pub fn new(config: &ServiceConfig, bus: &Bus) -> Result<Self, StageError> {
+        let commands = bus.subscriber::<VelocityCommand>(topic::CMD)?;
+        let states = bus.publisher::<ActuatorState>(topic::ACTUATOR)?;
+        let robot = robot_params(config)?;
+        let backend: Box<dyn WheelBackend> = match config.actuator.backend {
+            BackendKind::Sim => Box::new(SimBackend::new(bus)?),
+            BackendKind::None => Box::new(NoBackend),
+            BackendKind::RoboClaw => Box::new(RoboClawBackend::new(&config.actuator)),
+            BackendKind::Odrive => Box::new(OdriveBackend::new(&config.actuator)),
+            BackendKind::Ros2 => {
+                Box::new(Ros2Backend::new(&config.actuator.ros2, robot.wheel_base_m)?)
             }
-            Wake::Ready(TICK) => {
-                let Some((deadline, missed)) = ticker.take() else {
-                    continue;
-                };
-                rt.stats.missed_ticks(missed);
-                (rt.stats.begin(deadline), 0)
-            }
-            Wake::Ready(TIMEOUT) => {
-                let Some(deadline) = timeout.take() else {
-                    continue;
-                };
-                (rt.stats.begin(deadline), 0)
-            }
-            Wake::Ready(_) => continue,
         };
-        let now = monotonic_ns();
-        let stops_before = watchdog.stops();
-        let (left, right) = watchdog.control(now);
-        if watchdog.stops() > stops_before {
-            rt.stats.watchdog_stop();
+        // Only a backend that measures the wheels gives odometry: with
+        // none (replay, a ROS 2 base) another process publishes it.
+        let odometry = if backend.has_odometry() {
+            Some(bus.publisher::<Odometry>(topic::ODOM)?)
+        } else {
+            None
+        };
+        let timeout_ns = s_to_ns(config.timing.command_timeout_ms * 1e-3);
+        Ok(Self {
+            commands,
+            odometry,
+            states,
+            backend,
+            period_ns: s_to_ns(1.0 / config.actuator.rate_hz),
+            integrator: OdometryIntegrator::new(start_pose(config)?, robot.wheel_base_m),
+            last_measured_ns: None,
+            watchdog: Watchdog::new(timeout_ns, robot.max_wheel_speed_m_s, robot.max_accel_m_s2),
+            measured: (0.0, 0.0),
+        })
+    }
+
+    /// One control cycle at the clock's now: the watchdog's wheel speeds to
+    /// the backend, odometry from what it measured, the actuator's state;
+    /// `input_latency_ns` is the new command's hop, 0 on a tick.
+    fn control(&mut self, input_latency_ns: u64, cx: &mut Cx<'_>) -> Result<(), StageError> {
+        let now = cx.now_ns();
+        let stops_before = self.watchdog.stops();
+        let (left, right) = self.watchdog.control(now);
+        if self.watchdog.stops() > stops_before {
+            cx.stats().watchdog_stop();
             tracing::warn!("command timeout: wheels stopped");
         }
-        backend.apply(left, right, now)?;
-        let origin = watchdog.first_application();
+        self.backend.apply(left, right, now)?;
+        let origin = self.watchdog.first_application();
 
-        backend.measured(&mut |l, r, stamp| {
-            if let Some(last) = last_measured_ns {
+        let (integrator, last_measured_ns, measured) = (
+            &mut self.integrator,
+            &mut self.last_measured_ns,
+            &mut self.measured,
+        );
+        self.backend.measured(&mut |l, r, stamp| {
+            if let Some(last) = *last_measured_ns {
                 integrator.update(l, r, stamp.saturating_sub(last) as f64 * 1e-9);
             }
-            last_measured_ns = Some(stamp);
-            measured = (l, r);
+            *last_measured_ns = Some(stamp);
+            *measured = (l, r);
         })?;
-        if backend.has_odometry() {
-            let state = integrator.state();
+        if let Some(odometry) = &mut self.odometry {
+            let state = self.integrator.state();
+            let stamp_ns = self.last_measured_ns.unwrap_or(now);
             odometry.publish(|o| {
-                o.stamp_ns = last_measured_ns.unwrap_or(now);
+                o.stamp_ns = stamp_ns;
                 o.x_m = state.pose.x_m;
                 o.y_m = state.pose.y_m;
                 o.yaw_rad = state.pose.yaw_rad;
@@ -340,8 +361,15 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
                 o.omega_rad_s = state.omega_rad_s;
             })?;
         }
-        let command = watchdog.command;
-        states.publish(|s| {
+        let command = self.watchdog.command;
+        // A lost link to the motor controller overrides the command's
+        // state: the wheels are not driven, whatever it asks.
+        let stop_reason = match self.backend.fault() {
+            Some(_) => StopReason::BackendFault,
+            None => self.watchdog.stop_reason(),
+        };
+        let (watchdog_stops, measured) = (self.watchdog.stops(), self.measured);
+        self.states.publish(|s| {
             if let Some(c) = &command {
                 s.header.origin_scan_seq = c.origin_scan_seq;
                 s.header.origin_scan_time_ns = c.origin_scan_time_ns;
@@ -350,29 +378,63 @@ pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError
                 s.commanded_left_m_s = c.left_m_s;
                 s.commanded_right_m_s = c.right_m_s;
             }
-            // A lost link to the motor controller overrides the command's
-            // state: the wheels are not driven, whatever it asks.
-            s.stop_reason = match backend.fault() {
-                Some(_) => StopReason::BackendFault,
-                None => watchdog.stop_reason(),
-            } as u32;
-            s.watchdog_stops = watchdog.stops();
+            s.stop_reason = stop_reason as u32;
+            s.watchdog_stops = watchdog_stops;
             s.applied_left_m_s = left;
             s.applied_right_m_s = right;
             s.measured_left_m_s = measured.0;
             s.measured_right_m_s = measured.1;
         })?;
-        rt.stats.set_input_gaps(commands.gaps());
+        cx.stats().set_input_gaps(self.commands.gaps());
         let (origin_latency, origin_scan) = match origin {
             Some((seq, time)) => (now.saturating_sub(time), (seq, time)),
             None => (0, (0, 0)),
         };
-        rt.finish_cycle(cycle, input_latency_ns, origin_latency, origin_scan)?;
+        cx.end(input_latency_ns, origin_latency, origin_scan)?;
+        Ok(())
     }
-    backend.apply(0.0, 0.0, monotonic_ns())?;
-    states.publish(|s| s.stop_reason = StopReason::Shutdown as u32)?;
-    tracing::info!("stopping: wheels set to zero");
-    Ok(())
+}
+
+impl Stage for ActuatorStage {
+    type Error = StageError;
+
+    fn input(&self) -> Option<&Listener<ipc::Service>> {
+        Some(self.commands.listener())
+    }
+
+    fn tick_period_ns(&self) -> Option<u64> {
+        Some(self.period_ns)
+    }
+
+    fn on_input(&mut self, cx: &mut Cx<'_>) -> Result<(), StageError> {
+        self.commands.clear_events();
+        let Some(latest) = self.commands.latest()? else {
+            return Ok(());
+        };
+        cx.begin(latest.message().header.publish_time_ns);
+        if !self.watchdog.command(latest.message()) {
+            tracing::warn!(
+                seq = latest.message().header.seq,
+                "refused a command with invalid wheel speeds"
+            );
+        }
+        self.control(latest.latency_ns(), cx)
+    }
+
+    fn on_tick(&mut self, _tick: Tick, cx: &mut Cx<'_>) -> Result<(), StageError> {
+        self.control(0, cx)
+    }
+
+    fn on_deadline(&mut self, _deadline_ns: u64, cx: &mut Cx<'_>) -> Result<(), StageError> {
+        self.control(0, cx)
+    }
+
+    fn stop(&mut self, cx: &mut Cx<'_>) -> Result<(), StageError> {
+        self.backend.apply(0.0, 0.0, cx.now_ns())?;
+        self.states
+            .publish(|s| s.stop_reason = StopReason::Shutdown as u32)?;
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -1,24 +1,29 @@
-//! The loop of a stage woken by one input topic: the tracker (scans in,
-//! obstacle lists out) and the fuzzy controller (obstacle lists in,
-//! commands out) are this loop around their own [`InputDriven`] step.
+//! The [`Stage`] of a process woken by one input topic: the tracker (scans
+//! in, obstacle lists out) and the fuzzy controller (obstacle lists in,
+//! commands out) are this stage around their own [`InputDriven`] logic.
 //!
-//! Per input it drains the odometry received since, runs the step straight
-//! into a loaned output sample, publishes it, re-arms the input deadline and
-//! finishes the cycle. An input overdue by `input_deadline_scans` input
-//! periods makes it publish the step's stale output instead, once per
-//! period, so the stages after it hold the robot.
+//! Per input it drains the odometry received since, runs the logic straight
+//! into a loaned output sample, publishes it and ends the cycle. Its input
+//! deadline ([`InputDeadline`]) is `input_deadline_scans` input periods
+//! after the latest input, the period learnt from what the inputs carry; an
+//! overdue input makes it publish the logic's stale output instead, once
+//! per period, so the stages after it hold the robot.
 
 use ipc_types::{Message, Odometry, topic};
-use runtime::clock::monotonic_ns;
-use runtime::ticker::Deadline;
-use runtime::waiter::Wake;
+use runtime::clock::s_to_ns;
+use runtime::ipc::{Bus, TopicPublisher, TopicSubscriber};
+use runtime::stage::{Cx, InputDeadline, Stage};
 
-use crate::LogDrops;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::ipc;
+
 use crate::config::{Service, ServiceConfig};
-use crate::stage::{StageError, StageRuntime};
+use crate::stage::{Ports, StageError};
 
-const INPUT: u64 = 1;
-const DEADLINE: u64 = 2;
+/// The input period assumed until the first input says what it is, s (the
+/// rate of most 2D lidars); it only sets when a set whose inputs have not
+/// started yet first reports them stale.
+const FIRST_INPUT_PERIOD_S: f64 = 0.05;
 
 /// What one input-driven stage does with its messages, without any I/O.
 pub trait InputDriven {
@@ -33,6 +38,9 @@ pub trait InputDriven {
     /// The topic of [`InputDriven::Output`].
     const OUTPUT_TOPIC: &'static str;
 
+    /// The period the inputs come at, s, as `input` carries it (0 when it
+    /// does not say).
+    fn carried_period_s(input: &Self::Input) -> f64;
     /// Takes in an odometry sample received before the next input.
     fn push_odometry(&mut self, sample: &Odometry);
     /// Writes the output for `input` into `out` (every field but the
@@ -40,70 +48,115 @@ pub trait InputDriven {
     fn on_input(&mut self, input: &Self::Input, out: &mut Self::Output) -> u64;
     /// Writes the output that says the input is `overdue_ns` late.
     fn on_deadline(&mut self, overdue_ns: u64, out: &mut Self::Output);
-    /// The period the input comes at, ns (learnt from the inputs where they
-    /// carry it).
-    fn input_period_ns(&self) -> u64;
 }
 
-/// Runs `stage` until SIGINT or SIGTERM.
-pub fn run<S: InputDriven>(
-    mut stage: S,
-    config: &ServiceConfig,
-    log_drops: LogDrops,
-) -> Result<(), StageError> {
-    let mut rt = StageRuntime::start(S::SERVICE, config, stage.input_period_ns(), log_drops)?;
-    let mut inputs = rt.bus.subscriber::<S::Input>(S::INPUT_TOPIC)?;
-    let mut odometry = rt.bus.subscriber::<Odometry>(topic::ODOM)?;
-    let mut outputs = rt.bus.publisher::<S::Output>(S::OUTPUT_TOPIC)?;
-    let mut deadline = Deadline::new()?;
-    rt.waiter.watch(inputs.listener(), INPUT)?;
-    rt.waiter.watch(&deadline, DEADLINE)?;
-    let overdue_after =
-        |period_ns: u64| (period_ns as f64 * config.timing.input_deadline_scans) as u64;
-    deadline.arm(monotonic_ns() + overdue_after(stage.input_period_ns()))?;
-
-    loop {
-        match rt.waiter.wait()? {
-            Wake::Terminate => break,
-            Wake::Ready(INPUT) => {
-                rt.injected_delay();
-                inputs.clear_events();
-                while let Some(input) = inputs.receive()? {
-                    let message = input.message();
-                    let cycle = rt.stats.begin(message.header().publish_time_ns);
-                    while let Some(sample) = odometry.receive()? {
-                        stage.push_odometry(sample.message());
-                    }
-                    let mut truncated = 0;
-                    let published_ns =
-                        outputs.publish(|out| truncated = stage.on_input(message, out))?;
-                    rt.stats.output_published(published_ns);
-                    rt.stats.truncated(truncated);
-                    rt.stats.set_input_gaps(inputs.gaps() + odometry.gaps());
-                    deadline.arm(monotonic_ns() + overdue_after(stage.input_period_ns()))?;
-                    let origin = message.header().origin_scan_time_ns;
-                    rt.finish_cycle(
-                        cycle,
-                        input.latency_ns(),
-                        monotonic_ns().saturating_sub(origin),
-                        (message.header().origin_scan_seq, origin),
-                    )?;
-                }
-            }
-            Wake::Ready(DEADLINE) => {
-                let Some(missed) = deadline.take() else {
-                    continue;
-                };
-                let cycle = rt.stats.begin(missed);
-                rt.stats.deadline_missed();
-                let overdue_ns = overdue_after(stage.input_period_ns());
-                outputs.publish(|out| stage.on_deadline(overdue_ns, out))?;
-                deadline.arm(monotonic_ns() + stage.input_period_ns())?;
-                rt.finish_cycle(cycle, 0, 0, (0, 0))?;
-            }
-            Wake::Ready(_) => {}
-        }
+/// The topics of an input-driven stage: its input and odometry in, its
+/// output out.
+pub fn ports<L: InputDriven>() -> Ports {
+    Ports {
+        subscribes: vec![L::INPUT_TOPIC, topic::ODOM],
+        publishes: vec![L::OUTPUT_TOPIC],
     }
-    tracing::info!("stopping");
-    Ok(())
+}
+
+/// An [`InputDriven`] logic with its ports and input deadline.
+pub struct InputStage<L: InputDriven> {
+    logic: L,
+    inputs: TopicSubscriber<L::Input>,
+    odometry: TopicSubscriber<Odometry>,
+    outputs: TopicPublisher<L::Output>,
+    deadline: InputDeadline,
+}
+
+impl<L: InputDriven> InputStage<L> {
+    /// Opens the ports of `logic` on `bus`; its first input is due
+    /// `input_deadline_scans` assumed periods after `now_ns`.
+    pub fn new(
+        logic: L,
+        bus: &Bus,
+        config: &ServiceConfig,
+        now_ns: u64,
+    ) -> Result<Self, StageError> {
+        Ok(Self {
+            logic,
+            inputs: bus.subscriber(L::INPUT_TOPIC)?,
+            odometry: bus.subscriber(topic::ODOM)?,
+            outputs: bus.publisher(L::OUTPUT_TOPIC)?,
+            deadline: InputDeadline::new(
+                s_to_ns(FIRST_INPUT_PERIOD_S),
+                config.timing.input_deadline_scans,
+                now_ns,
+            ),
+        })
+    }
+
+    /// The input's deadline as it stands.
+    pub fn deadline(&self) -> &InputDeadline {
+        &self.deadline
+    }
+}
+
+impl<L: InputDriven> Stage for InputStage<L> {
+    type Error = StageError;
+
+    fn input(&self) -> Option<&Listener<ipc::Service>> {
+        Some(self.inputs.listener())
+    }
+
+    fn next_deadline_ns(&self) -> Option<u64> {
+        Some(self.deadline.due_ns())
+    }
+
+    fn on_input(&mut self, cx: &mut Cx<'_>) -> Result<(), StageError> {
+        self.inputs.clear_events();
+        while let Some(input) = self.inputs.receive()? {
+            let message = input.message();
+            cx.begin(message.header().publish_time_ns);
+            while let Some(sample) = self.odometry.receive()? {
+                self.logic.push_odometry(sample.message());
+            }
+            let mut truncated = 0;
+            let logic = &mut self.logic;
+            let published_ns = self
+                .outputs
+                .publish(|out| truncated = logic.on_input(message, out))?;
+            cx.stats().output_published(published_ns);
+            cx.stats().truncated(truncated);
+            cx.stats()
+                .set_input_gaps(self.inputs.gaps() + self.odometry.gaps());
+            self.deadline.learn_period_s(L::carried_period_s(message));
+            self.deadline.input_at(cx.now_ns());
+            let origin = message.header().origin_scan_time_ns;
+            let origin_latency_ns = cx.now_ns().saturating_sub(origin);
+            cx.end(
+                input.latency_ns(),
+                origin_latency_ns,
+                (message.header().origin_scan_seq, origin),
+            )?;
+        }
+        Ok(())
+    }
+
+    fn on_deadline(&mut self, _deadline_ns: u64, cx: &mut Cx<'_>) -> Result<(), StageError> {
+        cx.stats().deadline_missed();
+        let overdue_ns = self.deadline.overdue_ns();
+        let logic = &mut self.logic;
+        self.outputs
+            .publish(|out| logic.on_deadline(overdue_ns, out))?;
+        self.deadline.missed_at(cx.now_ns());
+        cx.end(0, 0, (0, 0))?;
+        Ok(())
+    }
+}
+
+/// Runs `logic` as its process until SIGINT or SIGTERM.
+pub fn run<L: InputDriven>(
+    logic: L,
+    config: &ServiceConfig,
+    log_drops: crate::LogDrops,
+) -> Result<(), StageError> {
+    let mut rt = crate::stage::StageRuntime::start(L::SERVICE, config, log_drops)?;
+    let mut stage = InputStage::new(logic, &rt.bus, config, runtime::clock::monotonic_ns())?;
+    let period_ns = stage.deadline().period_ns();
+    rt.run(&mut stage, period_ns)
 }

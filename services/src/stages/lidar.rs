@@ -3,116 +3,155 @@
 //! device-paced driver is also woken when its device has bytes, and
 //! publishes the scan they complete at once.
 
+use std::os::fd::BorrowedFd;
+
 use ipc_types::{LaserScan, topic};
+use runtime::ipc::{Bus, TopicPublisher};
+use runtime::stage::{Cx, Stage, Tick};
 
 use crate::LogDrops;
 use crate::config::{DriverKind, Service, ServiceConfig};
-use crate::drivers::LidarDriver;
 use crate::drivers::hokuyo::HokuyoDriver;
 use crate::drivers::replay::ReplayDriver;
 use crate::drivers::ros2::Ros2Driver;
 use crate::drivers::rplidar::RplidarDriver;
 use crate::drivers::sim::SimDriver;
-use crate::stage::{StageError, StageRuntime};
-use runtime::clock::monotonic_ns;
-use runtime::ticker::Ticker;
-use runtime::waiter::Wake;
+use crate::drivers::{LidarDriver, TickOutcome};
+use crate::stage::{Ports, StageError, StageRuntime};
 
-const TICK: u64 = 1;
-const DEVICE: u64 = 2;
+/// The lidar's topics under `config`, its driver's included: the sim
+/// driver hosts the world (wheel commands in, wheel state, motor and run
+/// status out), replay also plays the recorded odometry, ros2 bridges
+/// odometry from the robot's own stack.
+pub fn ports(config: &ServiceConfig) -> Ports {
+    match config.lidar.driver {
+        DriverKind::Sim => Ports {
+            subscribes: vec![topic::SIM_WHEEL_CMD, topic::ODOM],
+            publishes: vec![
+                topic::SCAN,
+                topic::SIM_WHEEL_STATE,
+                topic::SIM_MOTOR,
+                topic::SIM_STATUS,
+            ],
+        },
+        DriverKind::Replay => Ports {
+            subscribes: vec![],
+            publishes: vec![topic::SCAN, topic::ODOM, topic::SIM_STATUS],
+        },
+        DriverKind::Rplidar | DriverKind::Hokuyo => Ports {
+            subscribes: vec![],
+            publishes: vec![topic::SCAN],
+        },
+        DriverKind::Ros2 => Ports {
+            subscribes: vec![],
+            publishes: vec![topic::SCAN, topic::ODOM],
+        },
+    }
+}
 
 /// Runs the lidar until SIGINT or SIGTERM (a finished recording keeps the
 /// process alive, publishing nothing, until it is told to stop).
 pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError> {
-    // The bus is needed to build the driver, whose rate sets the period:
-    // start with a provisional period, then use the driver's.
-    let mut rt = StageRuntime::start(Service::Lidar, config, 50_000_000, log_drops)?;
-    let mut driver: Box<dyn LidarDriver> = match config.lidar.driver {
-        DriverKind::Sim => {
-            let scenario = lidar_driver_sim::Scenario::load(&config.lidar.scenario)?;
-            Box::new(SimDriver::new(&scenario, &rt.bus)?)
-        }
-        DriverKind::Replay => {
-            let path = config
-                .lidar
-                .log
-                .as_deref()
-                .unwrap_or(std::path::Path::new(""));
-            Box::new(ReplayDriver::new(path, config.lidar.speed, &rt.bus)?)
-        }
-        DriverKind::Rplidar => Box::new(RplidarDriver::new(
-            &config.lidar,
-            config.timing.input_deadline_scans,
-        )?),
-        DriverKind::Hokuyo => Box::new(HokuyoDriver::new(
-            &config.lidar,
-            config.timing.input_deadline_scans,
-        )?),
-        DriverKind::Ros2 => Box::new(Ros2Driver::new(&config.lidar, &rt.bus)?),
-    };
-    rt.stats = runtime::cycle::CycleStats::new(Service::Lidar.id(), driver.tick_period_ns());
-    let mut scans = rt.bus.publisher::<LaserScan>(topic::SCAN)?;
-    let mut ticker = Ticker::new(driver.tick_period_ns())?;
-    rt.waiter.watch(&ticker, TICK)?;
-    rewatch(&mut rt, driver.as_ref())?;
-    let mut finished = false;
-
-    loop {
-        match rt.waiter.wait()? {
-            Wake::Terminate => break,
-            Wake::Ready(TICK) => {
-                rt.injected_delay();
-                let Some((deadline, missed)) = ticker.take() else {
-                    continue;
-                };
-                rt.stats.missed_ticks(missed);
-                let cycle = rt.stats.begin(deadline);
-                // The tick's own deadline, not the wake-up time: the sim's
-                // clock then follows the ticks exactly, whatever the jitter.
-                let outcome = driver.tick(deadline, &mut scans)?;
-                rt.stats.truncated(outcome.truncated_beams);
-                if outcome.finished && !finished {
-                    finished = true;
-                    tracing::info!(scans = scans.published(), "recording finished");
-                }
-                let (latency, origin) = match outcome.scan {
-                    Some((seq, time)) => (monotonic_ns().saturating_sub(time), (seq, time)),
-                    None => (0, (0, 0)),
-                };
-                rt.finish_cycle(cycle, 0, latency, origin)?;
-                if outcome.device_changed {
-                    rewatch(&mut rt, driver.as_ref())?;
-                }
-            }
-            Wake::Ready(DEVICE) => {
-                let now = monotonic_ns();
-                let cycle = rt.stats.begin(now);
-                let outcome = driver.on_readable(now, &mut scans)?;
-                if outcome.device_changed {
-                    rewatch(&mut rt, driver.as_ref())?;
-                }
-                // Only a cycle that published is timed: the bytes between
-                // scans are not cycles of the loop.
-                if let Some((seq, time)) = outcome.scan {
-                    rt.stats.truncated(outcome.truncated_beams);
-                    rt.finish_cycle(cycle, 0, monotonic_ns().saturating_sub(time), (seq, time))?;
-                }
-            }
-            Wake::Ready(_) => {}
-        }
-    }
-    tracing::info!("stopping");
-    Ok(())
+    let mut rt = StageRuntime::start(Service::Lidar, config, log_drops)?;
+    let mut stage = LidarStage::new(config, &rt.bus)?;
+    let period_ns = stage.driver.tick_period_ns();
+    rt.run(&mut stage, period_ns)
 }
 
-/// Watches the driver's device descriptor after it changed (a reconnect).
-/// The old one needs no unwatching: closing it took it out of the epoll.
-fn rewatch(rt: &mut StageRuntime, driver: &dyn LidarDriver) -> Result<(), StageError> {
-    if let Some(fd) = driver.device() {
-        // Harmless when not watched; guards against a registration left
-        // under the same number.
-        rt.waiter.unwatch_fd(fd);
-        rt.waiter.watch_fd(fd, DEVICE)?;
+/// The lidar process's stage: its driver ticked at the driver's rate, and
+/// woken by the driver's device when it has one.
+pub struct LidarStage {
+    driver: Box<dyn LidarDriver>,
+    scans: TopicPublisher<LaserScan>,
+    /// Whether the recording has been reported finished.
+    finished: bool,
+}
+
+impl LidarStage {
+    /// Brings up the driver of `config` and opens the ports on `bus`.
+    pub fn new(config: &ServiceConfig, bus: &Bus) -> Result<Self, StageError> {
+        let driver: Box<dyn LidarDriver> = match config.lidar.driver {
+            DriverKind::Sim => {
+                let scenario = lidar_driver_sim::Scenario::load(&config.lidar.scenario)?;
+                Box::new(SimDriver::new(&scenario, bus)?)
+            }
+            DriverKind::Replay => {
+                let path = config
+                    .lidar
+                    .log
+                    .as_deref()
+                    .unwrap_or(std::path::Path::new(""));
+                Box::new(ReplayDriver::new(path, config.lidar.speed, bus)?)
+            }
+            DriverKind::Rplidar => Box::new(RplidarDriver::new(
+                &config.lidar,
+                config.timing.input_deadline_scans,
+            )?),
+            DriverKind::Hokuyo => Box::new(HokuyoDriver::new(
+                &config.lidar,
+                config.timing.input_deadline_scans,
+            )?),
+            DriverKind::Ros2 => Box::new(Ros2Driver::new(&config.lidar, bus)?),
+        };
+        Ok(Self {
+            scans: bus.publisher(topic::SCAN)?,
+            driver,
+            finished: false,
+        })
     }
-    Ok(())
+
+    /// Counts what `outcome` truncated and ends the cycle if it published
+    /// a scan, or always if `timed` (a tick is a cycle, bytes that complete
+    /// no scan are not).
+    fn end(
+        &mut self,
+        outcome: TickOutcome,
+        timed: bool,
+        cx: &mut Cx<'_>,
+    ) -> Result<(), StageError> {
+        if outcome.device_changed {
+            cx.device_changed();
+        }
+        match outcome.scan {
+            Some((seq, time)) => {
+                cx.stats().truncated(outcome.truncated_beams);
+                let latency_ns = cx.now_ns().saturating_sub(time);
+                cx.end(0, latency_ns, (seq, time))?;
+            }
+            None if timed => {
+                cx.stats().truncated(outcome.truncated_beams);
+                cx.end(0, 0, (0, 0))?;
+            }
+            None => {}
+        }
+        Ok(())
+    }
+}
+
+impl Stage for LidarStage {
+    type Error = StageError;
+
+    fn tick_period_ns(&self) -> Option<u64> {
+        Some(self.driver.tick_period_ns())
+    }
+
+    fn device(&self) -> Option<BorrowedFd<'_>> {
+        self.driver.device()
+    }
+
+    fn on_tick(&mut self, tick: Tick, cx: &mut Cx<'_>) -> Result<(), StageError> {
+        // The tick's own deadline, not the wake-up time: the sim's clock
+        // then follows the ticks exactly, whatever the jitter.
+        let outcome = self.driver.tick(tick.deadline_ns, &mut self.scans)?;
+        if outcome.finished && !self.finished {
+            self.finished = true;
+            tracing::info!(scans = self.scans.published(), "recording finished");
+        }
+        self.end(outcome, true, cx)
+    }
+
+    fn on_device(&mut self, cx: &mut Cx<'_>) -> Result<(), StageError> {
+        let outcome = self.driver.on_readable(cx.woke_ns(), &mut self.scans)?;
+        self.end(outcome, false, cx)
+    }
 }

@@ -14,31 +14,39 @@ use super::{controller_plan, robot_params};
 use crate::LogDrops;
 use crate::config::{OdometrySource, Service, ServiceConfig};
 use crate::odometry_history::OdometryHistory;
-use crate::stage::StageError;
-
-/// Scan period assumed until the first scan tells the real one, s.
-const DEFAULT_SCAN_PERIOD_S: f64 = 0.05;
+use crate::stage::{Ports, StageError};
 
 /// Runs the tracker until SIGINT or SIGTERM.
 pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError> {
+    input_driven::run(logic(config)?, config, log_drops)
+}
+
+/// The tracker's logic under `config`: the tracking settings of the run's
+/// plan, the robot's odometry as `lidar.odometry` says.
+pub fn logic(config: &ServiceConfig) -> Result<TrackerStage, StageError> {
     let robot = robot_params(config)?;
     let core = TrackerCore::new(
         Tracker::new(controller_plan(config)?.config.tracking, robot),
         config.lidar.odometry,
         s_to_ns(config.timing.odometry_timeout_ms * 1e-3),
     );
-    let stage = TrackerStage {
+    Ok(TrackerStage {
         core,
-        scan_period_ns: s_to_ns(DEFAULT_SCAN_PERIOD_S),
-    };
-    input_driven::run(stage, config, log_drops)
+        scan_period_s: 0.0,
+    })
 }
 
-/// The tracker process's step: scans in, obstacle lists out, the scan
-/// period learnt from the scans.
-struct TrackerStage {
+/// The tracker's topics: scans and odometry in, obstacle lists out.
+pub fn ports() -> Ports {
+    input_driven::ports::<TrackerStage>()
+}
+
+/// The tracker process's logic: scans in, obstacle lists out, each list
+/// carrying its scans' period on to the controller.
+pub struct TrackerStage {
     core: TrackerCore,
-    scan_period_ns: u64,
+    /// The period the latest scan carried, s.
+    scan_period_s: f32,
 }
 
 impl InputDriven for TrackerStage {
@@ -48,30 +56,29 @@ impl InputDriven for TrackerStage {
     const INPUT_TOPIC: &'static str = topic::SCAN;
     const OUTPUT_TOPIC: &'static str = topic::OBSTACLES;
 
+    fn carried_period_s(scan: &LaserScan) -> f64 {
+        f64::from(scan.scan_period_s)
+    }
+
     fn push_odometry(&mut self, sample: &Odometry) {
         self.core.push_odometry(sample);
     }
 
     fn on_input(&mut self, scan: &LaserScan, out: &mut TrackedObstacles) -> u64 {
-        let period_s = f64::from(scan.scan_period_s);
-        if period_s.is_finite() && period_s > 0.0 {
-            self.scan_period_ns = s_to_ns(period_s);
-        }
+        self.scan_period_s = scan.scan_period_s;
         self.core.step(scan, out);
+        out.scan_period_s = self.scan_period_s;
         u64::from(scan.truncated_beams) + u64::from(out.truncated_tracks)
     }
 
     fn on_deadline(&mut self, overdue_ns: u64, out: &mut TrackedObstacles) {
         out.status = PerceptionStatus::Stale as u32;
         out.major.distance_mm = 1000.0;
+        out.scan_period_s = self.scan_period_s;
         tracing::warn!(
             overdue_ms = overdue_ns / 1_000_000,
             "no scan: perception stale"
         );
-    }
-
-    fn input_period_ns(&self) -> u64 {
-        self.scan_period_ns
     }
 }
 
