@@ -278,11 +278,6 @@ impl StageLoop {
         })
     }
 
-    /// The counters so far.
-    pub fn stats(&self) -> &CycleStats {
-        &self.stats
-    }
-
     /// Runs `stage` until SIGINT, SIGTERM or [`Stage::finished`], then
     /// [`Stage::stop`]s it. No heap allocation per wake-up.
     pub fn run<S: Stage>(

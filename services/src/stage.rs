@@ -3,7 +3,6 @@
 //! the system refused; then the runtime's [`StageLoop`] runs the stage on
 //! the monotonic clock. And [`Ports`], the topics each stage declares.
 
-use ipc_types::ServiceId;
 use runtime::clock::MonotonicClock;
 use runtime::cycle::CycleStats;
 use runtime::health::Health;
@@ -110,11 +109,6 @@ impl StageRuntime {
             health,
             injected_delay: config.faults.delay(service),
         })
-    }
-
-    /// The id the stage's timing messages carry.
-    pub fn id(&self) -> ServiceId {
-        self.service.id()
     }
 
     /// Runs `stage` until SIGINT or SIGTERM; a cycle longer than

@@ -7,8 +7,9 @@
 //! The watchdog: when the newest command's originating scan is older than
 //! `command_timeout_ms` (a dead or hung upstream stage, a dead lidar, a
 //! stale shared-memory peer), the wheels are set to zero at once, whatever
-//! happened upstream; they move again only on a fresh command. A timer armed
-//! at each command's expiry wakes the loop exactly then, not at the next tick. A command
+//! happened upstream; they move again only on a fresh command. The stage's
+//! deadline is the newest command's expiry ([`Watchdog::expires_ns`]), so
+//! the loop wakes exactly then, not at the next tick. A command
 //! with non-finite or over-limit wheel speeds is refused the same way.
 
 use controller::odometry::OdometryIntegrator;
@@ -227,6 +228,15 @@ impl Watchdog {
         self.applied
     }
 
+    /// When the newest command times out, monotonic ns: the first moment
+    /// its scan is older than the timeout, where the wheels must stop if no
+    /// fresher command came. None without a command, or once stopped for it.
+    pub fn expires_ns(&self) -> Option<u64> {
+        let command = self.command?;
+        (self.stop_reason != StopReason::CommandTimeout)
+            .then(|| command.origin_scan_time_ns + self.timeout_ns + 1)
+    }
+
     /// Marks the newest command applied; returns its origin scan `(seq,
     /// time_ns)` the first time only.
     fn first_application(&mut self) -> Option<(u64, u64)> {
@@ -406,6 +416,12 @@ impl Stage for ActuatorStage {
         Some(self.period_ns)
     }
 
+    /// The newest command's expiry: the stop does not wait for the next
+    /// tick.
+    fn next_deadline_ns(&self) -> Option<u64> {
+        self.watchdog.expires_ns()
+    }
+
     fn on_input(&mut self, cx: &mut Cx<'_>) -> Result<(), StageError> {
         self.commands.clear_events();
         let Some(latest) = self.commands.latest()? else {
@@ -501,6 +517,84 @@ mod tests {
         assert!(!w.command(&drive(1, 0, 3.0, 0.2)));
         assert_eq!(w.control(20 * MS), (0.0, 0.0));
         assert_eq!(w.stop_reason(), StopReason::InvalidCommand);
+    }
+
+    #[test]
+    fn a_command_expires_when_its_scan_is_older_than_the_timeout() {
+        let mut w = Watchdog::new(150 * MS, 1.0, 1.0);
+        assert_eq!(w.expires_ns(), None);
+        w.command(&drive(0, 20 * MS, 0.5, 0.5));
+        let expiry = w.expires_ns().unwrap();
+        assert_eq!(expiry, 170 * MS + 1);
+        w.control(expiry - 1);
+        assert_eq!(w.stop_reason(), StopReason::None);
+        assert_eq!(w.control(expiry), (0.0, 0.0));
+        assert_eq!(w.stop_reason(), StopReason::CommandTimeout);
+        // Stopped for it: nothing more to wake for until a fresh command.
+        assert_eq!(w.expires_ns(), None);
+    }
+
+    /// Keeps every cycle's timing message.
+    #[derive(Default)]
+    struct Kept(Vec<ipc_types::StageTiming>);
+
+    impl runtime::stage::CycleSink for Kept {
+        fn finished(
+            &mut self,
+            timing: &ipc_types::StageTiming,
+        ) -> Result<(), runtime::stage::LoopError> {
+            self.0.push(*timing);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_actuator_stops_the_wheels_at_the_expiry_of_the_last_command() {
+        use runtime::clock::{Clock, ManualClock};
+        // A bus of the test's own, shared memory in this process; no wheels.
+        let bus = Bus::open(&format!("unit-actuator-{}", std::process::id()), "test").unwrap();
+        let mut config = ServiceConfig::default();
+        config.lidar.scenario = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../scenarios/paper-crossing.toml");
+        config.actuator.backend = BackendKind::None;
+        let mut stage = ActuatorStage::new(&config, &bus).unwrap();
+        let mut commands = bus.publisher::<VelocityCommand>(topic::CMD).unwrap();
+        let mut states = bus.subscriber::<ActuatorState>(topic::ACTUATOR).unwrap();
+        let clock = ManualClock::at(1_000 * MS);
+        let mut stats = runtime::cycle::CycleStats::new(ipc_types::ServiceId::Actuator, 10 * MS);
+        let mut kept = Kept::default();
+
+        // Commands every 50 ms, each from a scan taken 10 ms before.
+        for k in 0..4 {
+            commands
+                .publish(|c| *c = drive(k, clock.now_ns() - 10 * MS, 0.3, 0.3))
+                .unwrap();
+            stage
+                .on_input(&mut Cx::new(&clock, &mut stats, &mut kept))
+                .unwrap();
+            clock.advance(50 * MS);
+        }
+        let last_scan_ns = 1_000 * MS + 150 * MS - 10 * MS;
+        // Then they stop: the stage asks to be woken at the last one's expiry.
+        let expiry = stage.next_deadline_ns().unwrap();
+        assert_eq!(expiry, last_scan_ns + 150 * MS + 1);
+        clock.set(expiry);
+        let mut cx = Cx::new(&clock, &mut stats, &mut kept);
+        cx.begin(expiry);
+        stage.on_deadline(expiry, &mut cx).unwrap();
+        let mut newest = None;
+        while let Some(state) = states.receive().unwrap() {
+            newest = Some(*state.message());
+        }
+        let state = newest.expect("an actuator state per cycle");
+        assert_eq!(state.stop_reason, StopReason::CommandTimeout as u32);
+        assert_eq!(
+            (state.applied_left_m_s, state.applied_right_m_s),
+            (0.0, 0.0)
+        );
+        assert_eq!(state.watchdog_stops, 1);
+        assert_eq!(kept.0.last().unwrap().watchdog_stops, 1);
+        assert_eq!(stage.next_deadline_ns(), None);
     }
 
     #[test]
