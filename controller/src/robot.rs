@@ -1,9 +1,13 @@
 //! The robot's body and drive limits, as the algorithms need them.
 
+use serde::{Deserialize, Serialize};
+
 use crate::config::{InvalidValue, check_positive};
 
-/// Footprint and drive limits of a differential-drive robot.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Footprint and drive limits of a differential-drive robot (also the
+/// `[robot]` section of the service set's configuration).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct RobotParams {
     /// Radius of the circular footprint, m.
     pub radius_m: f64,

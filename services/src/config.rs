@@ -13,14 +13,15 @@
 //! as a TOML value, or as a string when it is not one.
 
 //! One file per section of `dodger.toml` (the section's keys, defaults and
-//! checks: [`lidar`], [`timing`], [`actuator`], [`robot`], [`realtime`],
-//! [`launcher`], [`faults`], [`ros2`]; the monitor's and the controller's
-//! sections live in their crates), the services and their topics
-//! ([`wiring`]), and the layering ([`layers`]). Every public type is
+//! checks: [`lidar`], [`timing`], [`actuator`], [`realtime`], [`launcher`],
+//! [`faults`], [`ros2`], [`bridge`]; the monitor's, the controller's and
+//! the robot's (`RobotParams`) sections live in their crates), the
+//! services and their topics ([`wiring`]), and the layering ([`layers`]). Every public type is
 //! re-exported here: `services::config::LidarConfig`.
 
 use controller::config::InvalidValue;
 use controller::pipeline::ControllerConfig;
+use controller::robot::RobotParams;
 use ipc_types::topic;
 use monitor::MonitorConfig;
 use serde::{Deserialize, Serialize};
@@ -32,7 +33,6 @@ pub mod launcher;
 pub mod layers;
 pub mod lidar;
 pub mod realtime;
-pub mod robot;
 pub mod ros2;
 pub mod timing;
 pub mod wiring;
@@ -43,7 +43,6 @@ pub use launcher::LauncherConfig;
 pub use layers::{DEFAULT_CONFIG_PATHS, ENV_PREFIX, Layers, find_config_file, load};
 pub use lidar::{DriverKind, LidarConfig, OdometrySource, RplidarScanMode, ScipCommand};
 pub use realtime::RealtimeSection;
-pub use robot::RobotSection;
 pub use timing::TimingConfig;
 pub use wiring::Service;
 
@@ -63,7 +62,7 @@ pub struct ServiceConfig {
     pub actuator: ActuatorConfig,
     /// The robot's body and drive limits (the sim driver takes them from its
     /// scenario instead).
-    pub robot: RobotSection,
+    pub robot: RobotParams,
     /// The path in the odometry frame, m (the sim driver takes it from its
     /// scenario instead).
     pub path: Vec<[f64; 2]>,
@@ -88,7 +87,7 @@ impl Default for ServiceConfig {
             lidar: LidarConfig::default(),
             timing: TimingConfig::default(),
             actuator: ActuatorConfig::default(),
-            robot: RobotSection::default(),
+            robot: RobotParams::default(),
             path: vec![[6.0, 0.0]],
             controller: ControllerConfig::default(),
             realtime: RealtimeSection::default(),
@@ -125,7 +124,7 @@ impl ServiceConfig {
         }
         self.timing.validate()?;
         self.actuator.validate()?;
-        self.robot.params().validate("robot.")?;
+        self.robot.validate("robot.")?;
         if self.path.is_empty() {
             return Err(InvalidValue::new("", "path", "[]", "at least one waypoint"));
         }

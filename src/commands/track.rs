@@ -61,7 +61,7 @@ pub(super) fn open(args: &OfflineArgs) -> Result<(Recording, OfflineOptions)> {
     };
     let options = OfflineOptions {
         tracking: config.controller.tracking.clone(),
-        robot: config.robot.params(),
+        robot: config.robot,
         odometry,
         odometry_gap_ns: s_to_ns(config.timing.odometry_timeout_ms * 1e-3),
     };

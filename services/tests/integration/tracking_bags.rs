@@ -15,7 +15,7 @@ fn options(odometry: OdometrySource) -> OfflineOptions {
     let config = ServiceConfig::default();
     OfflineOptions {
         tracking: people_settings(),
-        robot: config.robot.params(),
+        robot: config.robot,
         odometry,
         odometry_gap_ns: (config.timing.odometry_timeout_ms * 1e6) as u64,
     }
@@ -100,7 +100,7 @@ fn the_followed_person_is_matched_in_most_scans() {
             reacquire_scans: 5,
             ..TrackingConfig::default()
         },
-        robot: config.robot.params(),
+        robot: config.robot,
         odometry: OdometrySource::None,
         odometry_gap_ns: (config.timing.odometry_timeout_ms * 1e6) as u64,
     };
