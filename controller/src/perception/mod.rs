@@ -77,6 +77,7 @@ mod segmentation;
 mod selection;
 mod static_cells;
 mod static_map;
+mod torus;
 mod track;
 
 pub use config::{

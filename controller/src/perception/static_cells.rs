@@ -16,13 +16,12 @@ use nalgebra::Point2;
 
 use super::TrackingConfig;
 use super::beams::{Beams, Frame, wrapping_span};
+use super::torus::{NO_KEY, Torus};
 
 /// Cells on a side of the torus: 256 at 0.1 m span 25.6 m, more than a
 /// scan's diameter at the map's range; a cell reached again from farther
 /// away starts afresh.
 const SIDE: usize = 256;
-/// A key no world cell has.
-const NO_KEY: u64 = u64::MAX;
 
 #[derive(Debug, Clone, Copy)]
 struct Cell {
@@ -42,48 +41,38 @@ const EMPTY: Cell = Cell {
 /// The grid and its clock.
 #[derive(Debug, Clone)]
 pub(super) struct StaticCells {
-    cells: Vec<Cell>,
-    cell_m: f64,
-    now_s: f64,
+    grid: Torus<Cell>,
 }
 
 impl StaticCells {
     /// An empty grid with `config`'s cell size; with `static_cells` off it
     /// holds no cells and is never used.
     pub(super) fn new(config: &TrackingConfig) -> Self {
-        let cells = if config.static_cells { SIDE * SIDE } else { 0 };
         Self {
-            cells: vec![EMPTY; cells],
-            cell_m: config.map_cell_m,
-            now_s: 0.0,
+            grid: Torus::new(config.static_cells, SIDE, config.map_cell_m, EMPTY),
         }
     }
 
     /// Forgets everything (the odometry frame changed).
     pub(super) fn clear(&mut self) {
-        self.cells.fill(EMPTY);
-        self.now_s = 0.0;
+        self.grid.clear();
     }
 
     /// Moves the clock on by `dt_s`.
     pub(super) fn advance(&mut self, dt_s: f64) {
-        self.now_s += dt_s;
+        self.grid.advance(dt_s);
     }
 
+    /// Where the world cell of `p` (odometry frame) is kept, and its key.
     fn slot(&self, p: Point2<f64>) -> (usize, u64) {
-        let ix = (p.x / self.cell_m).floor() as i64;
-        let iy = (p.y / self.cell_m).floor() as i64;
-        let side = SIDE as i64;
-        let index = ix.rem_euclid(side) as usize * SIDE + iy.rem_euclid(side) as usize;
-        let key = ((ix as u64) << 32) ^ (iy as u32 as u64);
-        (index, key)
+        self.grid.slot(self.grid.world_cell(p))
     }
 
     /// Whether the cell at `p` (odometry frame) holds static structure now.
     fn is_static(&self, p: Point2<f64>, config: &TrackingConfig) -> bool {
         let (index, key) = self.slot(p);
-        let cell = &self.cells[index];
-        let now_s = self.now_s as f32;
+        let cell = &self.grid.cells[index];
+        let now_s = self.grid.now_s as f32;
         cell.key == key
             && now_s - cell.last_s <= config.static_cell_gap_s as f32
             && cell.last_s - cell.since_s >= config.static_cell_after_s as f32
@@ -114,13 +103,13 @@ impl StaticCells {
     /// Takes in the loaded scan: every valid return within `map_range_m`
     /// hits its cell.
     pub(super) fn update(&mut self, beams: &Beams, frame: &Frame, config: &TrackingConfig) {
-        let now_s = self.now_s as f32;
+        let now_s = self.grid.now_s as f32;
         let gap_s = config.static_cell_gap_s as f32;
         for i in
             (0..beams.len()).filter(|&i| beams.valid[i] && beams.range_m[i] <= config.map_range_m)
         {
             let (index, key) = self.slot(frame.local_to_parent(beams.point[i]));
-            let cell = &mut self.cells[index];
+            let cell = &mut self.grid.cells[index];
             if cell.key != key || now_s - cell.last_s > gap_s {
                 *cell = Cell {
                     key,

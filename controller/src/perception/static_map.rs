@@ -22,12 +22,11 @@ use nalgebra::Point2;
 
 use super::TrackingConfig;
 use super::beams::{Beams, Frame, wrapping_span};
+use super::torus::{NO_KEY, Torus};
 
 /// Cells on a side of the torus: 512 at 0.1 m span 51.2 m, twice the
 /// longest traced ray plus the robot's travel between resets.
 const SIDE: usize = 512;
-/// A key no world cell has.
-const NO_KEY: u64 = u64::MAX;
 
 /// What a cluster's points lie on.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -69,10 +68,7 @@ const EMPTY: Cell = Cell {
 /// The grid and its settings.
 #[derive(Debug, Clone)]
 pub(super) struct StaticMap {
-    cells: Vec<Cell>,
-    cell_m: f64,
-    /// Time of the current scan, s since the map started.
-    now_s: f64,
+    grid: Torus<Cell>,
     decay_per_s: f64,
 }
 
@@ -80,55 +76,37 @@ impl StaticMap {
     /// An empty map for `config`; with `static_map` off it holds no cells
     /// and is never used.
     pub(super) fn new(config: &TrackingConfig) -> Self {
-        let cells = if config.static_map { SIDE * SIDE } else { 0 };
         Self {
-            cells: vec![EMPTY; cells],
-            cell_m: config.map_cell_m,
-            now_s: 0.0,
+            grid: Torus::new(config.static_map, SIDE, config.map_cell_m, EMPTY),
             decay_per_s: std::f64::consts::LN_2 / config.map_half_life_s,
         }
     }
 
     /// Forgets everything (the odometry frame changed).
     pub(super) fn clear(&mut self) {
-        self.cells.fill(EMPTY);
-        self.now_s = 0.0;
+        self.grid.clear();
     }
 
     /// Moves the map's clock on by `dt_s`.
     pub(super) fn advance(&mut self, dt_s: f64) {
-        self.now_s += dt_s;
-    }
-
-    fn world_cell(&self, p: Point2<f64>) -> (i64, i64) {
-        (
-            (p.x / self.cell_m).floor() as i64,
-            (p.y / self.cell_m).floor() as i64,
-        )
-    }
-
-    fn slot(&self, (ix, iy): (i64, i64)) -> (usize, u64) {
-        let side = SIDE as i64;
-        let index = ix.rem_euclid(side) as usize * SIDE + iy.rem_euclid(side) as usize;
-        let key = ((ix as u64) << 32) ^ (iy as u32 as u64);
-        (index, key)
+        self.grid.advance(dt_s);
     }
 
     /// The cell at world cell `c`, its evidence decayed to now; `None` if never seen.
     fn read(&self, c: (i64, i64)) -> Option<(f64, f64)> {
-        let (index, key) = self.slot(c);
-        let cell = &self.cells[index];
+        let (index, key) = self.grid.slot(c);
+        let cell = &self.grid.cells[index];
         (cell.key == key).then(|| {
-            let fade = (-(self.now_s - f64::from(cell.time_s)) * self.decay_per_s).exp();
+            let fade = (-(self.grid.now_s - f64::from(cell.time_s)) * self.decay_per_s).exp();
             (f64::from(cell.hits) * fade, f64::from(cell.free) * fade)
         })
     }
 
     fn add(&mut self, c: (i64, i64), hits: f64, free: f64) {
-        let now_s = self.now_s;
+        let now_s = self.grid.now_s;
         let decay_per_s = self.decay_per_s;
-        let (index, key) = self.slot(c);
-        let cell = &mut self.cells[index];
+        let (index, key) = self.grid.slot(c);
+        let cell = &mut self.grid.cells[index];
         if cell.key != key {
             *cell = Cell { key, ..EMPTY };
             cell.time_s = now_s as f32;
@@ -157,7 +135,7 @@ impl StaticMap {
                 continue;
             }
             total += 1;
-            let cell = self.world_cell(frame.local_to_parent(beams.point[i]));
+            let cell = self.grid.world_cell(frame.local_to_parent(beams.point[i]));
             if let Some((hits, free)) = self.read(cell) {
                 if hits >= config.map_static_hits && hits >= free {
                     on_static += 1;
@@ -177,13 +155,13 @@ impl StaticMap {
     /// every beam up to it.
     pub(super) fn update(&mut self, beams: &Beams, frame: &Frame, config: &TrackingConfig) {
         let origin = frame.local_to_parent(Point2::origin());
-        let step_m = self.cell_m;
+        let step_m = self.grid.cell_m();
         for i in 0..beams.len() {
             let valid = beams.valid[i];
             let range_m = beams.range_m[i];
             if valid && range_m <= config.map_range_m {
                 let end = frame.local_to_parent(beams.point[i]);
-                self.add(self.world_cell(end), 1.0, 0.0);
+                self.add(self.grid.world_cell(end), 1.0, 0.0);
             }
             // A beam with no return says nothing reliable about free space.
             if !valid {
@@ -198,7 +176,7 @@ impl StaticMap {
             let mut last = None;
             let mut s = 0.5 * step_m;
             while s < free_to_m {
-                let cell = self.world_cell(origin + direction * s);
+                let cell = self.grid.world_cell(origin + direction * s);
                 if last != Some(cell) {
                     self.add(cell, 0.0, 1.0);
                     last = Some(cell);
