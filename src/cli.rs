@@ -349,7 +349,8 @@ pub struct TopicsArgs {
 /// `dodger echo`
 #[derive(Debug, Args)]
 pub struct EchoArgs {
-    /// scan, odom, obstacles, cmd, actuator, timing or sim/status.
+    /// scan, odom, obstacles, cmd, actuator, timing, sim/status, cmd_in (the
+    /// outside planner's requests, filter mode) or route (the bridge's routes).
     pub topic: String,
     /// Stop after this many messages.
     #[arg(long)]

@@ -8,7 +8,8 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 use ipc_types::{
     ActuatorState, CommandStatus, Header, LaserScan, Message, Odometry, PerceptionStatus,
-    SimStatus, StageTiming, StopReason, TargetKind, TrackedObstacles, VelocityCommand, topic,
+    PlannerRequest, RouteUpdate, SimStatus, StageTiming, StopReason, TargetKind, TrackedObstacles,
+    VelocityCommand, topic,
 };
 use serde_json::{Value, json};
 
@@ -120,6 +121,8 @@ pub fn topics(prefix: &str, sample: Duration) -> Result<Vec<TopicInfo>, InspectE
         info::<ActuatorState>(&bus, topic::ACTUATOR, "ActuatorState", sample)?,
         info::<StageTiming>(&bus, topic::TIMING, "StageTiming", sample)?,
         info::<SimStatus>(&bus, topic::SIM_STATUS, "SimStatus", sample)?,
+        info::<PlannerRequest>(&bus, topic::CMD_IN, "PlannerRequest", sample)?,
+        info::<RouteUpdate>(&bus, topic::ROUTE, "RouteUpdate", sample)?,
     ])
 }
 
@@ -145,6 +148,10 @@ pub fn echo(
         }
         topic::TIMING => echo_as::<StageTiming>(&bus, topic_name, count, limit, out, timing_json),
         topic::SIM_STATUS => echo_as::<SimStatus>(&bus, topic_name, count, limit, out, status_json),
+        topic::CMD_IN => {
+            echo_as::<PlannerRequest>(&bus, topic_name, count, limit, out, request_json)
+        }
+        topic::ROUTE => echo_as::<RouteUpdate>(&bus, topic_name, count, limit, out, route_json),
         other => Err(InspectError::UnknownTopic(other.to_string())),
     }
 }
@@ -305,6 +312,28 @@ fn timing_json(t: &StageTiming) -> Value {
     })
 }
 
+fn request_json(r: &PlannerRequest) -> Value {
+    json!({
+        "header": header_json(&r.header),
+        "received_ns": r.received_ns,
+        "v_m_s": number(r.v_m_s),
+        "omega_rad_s": number(r.omega_rad_s),
+    })
+}
+
+fn route_json(r: &RouteUpdate) -> Value {
+    let waypoints: Vec<Value> = r
+        .waypoints()
+        .iter()
+        .map(|&[x, y]| json!([number(x), number(y)]))
+        .collect();
+    json!({
+        "header": header_json(&r.header),
+        "waypoints": waypoints,
+        "thinned": r.thinned,
+    })
+}
+
 fn status_json(s: &SimStatus) -> Value {
     json!({
         "header": header_json(&s.header),
@@ -318,4 +347,35 @@ fn status_json(s: &SimStatus) -> Value {
         "min_clearance_m": number(s.min_clearance_m),
         "scans": s.scans,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ipc_types::Zeroable;
+
+    #[test]
+    fn a_planner_request_prints_its_speeds_and_arrival() {
+        let mut request = PlannerRequest::zeroed();
+        request.received_ns = 42;
+        request.v_m_s = 0.5;
+        request.omega_rad_s = f64::NAN;
+        let line = request_json(&request);
+        assert_eq!(line["received_ns"], 42);
+        assert_eq!(line["v_m_s"], 0.5);
+        assert_eq!(line["omega_rad_s"], "NaN");
+    }
+
+    #[test]
+    fn a_route_prints_only_the_waypoints_it_holds() {
+        let mut route = RouteUpdate::zeroed();
+        route.waypoint_count = 2;
+        route.thinned = 3;
+        route.waypoints_m[0] = [1.0, 2.0];
+        route.waypoints_m[1] = [3.0, -4.0];
+        route.waypoints_m[2] = [9.0, 9.0];
+        let line = route_json(&route);
+        assert_eq!(line["waypoints"], json!([[1.0, 2.0], [3.0, -4.0]]));
+        assert_eq!(line["thinned"], 3);
+    }
 }
