@@ -250,8 +250,17 @@ impl From<LoopError> for MonitorError {
 /// Latencies up to a minute are recorded at three significant digits.
 const HISTOGRAM_MAX_NS: u64 = 60_000_000_000;
 
-fn histogram() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, HISTOGRAM_MAX_NS, 3).expect("the bounds are valid constants")
+/// A histogram that covers 1 ns up to the largest value recorded so far
+/// (it grows as larger values come, to [`HISTOGRAM_MAX_NS`] at most), so
+/// a row holds only the buckets of its range: about 60 KiB for values up
+/// to 16 ms, where one sized for a minute from the start takes 110 KiB.
+/// Counts are `u32`, saturating at 4.29e9 samples per bucket (248 days of
+/// 200 Hz scans all in one bucket).
+fn histogram() -> Histogram<u32> {
+    let mut histogram =
+        Histogram::new_with_bounds(1, 2, 3).expect("the bounds are valid constants");
+    histogram.auto(true);
+    histogram
 }
 
 #[derive(Debug)]
@@ -267,7 +276,7 @@ struct ServiceTrack {
 /// Collects timing messages into histograms and counters.
 #[derive(Debug)]
 pub struct Collector {
-    histograms: BTreeMap<(String, Measure), Histogram<u64>>,
+    histograms: BTreeMap<(String, Measure), Histogram<u32>>,
     services: BTreeMap<String, ServiceTrack>,
     lateness_timeline: BTreeMap<String, Vec<u64>>,
     started: Instant,
@@ -290,6 +299,7 @@ impl Collector {
             .histograms
             .entry((name.to_string(), measure))
             .or_insert_with(histogram);
+        // Grows the histogram where needed; a bucket's count saturates.
         let _ = histogram.record(value_ns.clamp(1, HISTOGRAM_MAX_NS));
     }
 
@@ -391,7 +401,7 @@ impl Collector {
                     .collect(),
                 buckets_ns: if with_buckets {
                     h.iter_recorded()
-                        .map(|v| (v.value_iterated_to(), v.count_at_value()))
+                        .map(|v| (v.value_iterated_to(), u64::from(v.count_at_value())))
                         .collect()
                 } else {
                     Vec::new()
@@ -635,6 +645,24 @@ mod tests {
     }
 
     #[test]
+    fn a_row_grows_to_its_largest_value_and_keeps_three_digits() {
+        let mut c = Collector::default();
+        // 99 small values, then one of 12.345 s: the row must grow to it.
+        for k in 0..99u64 {
+            c.record(&timing(ServiceId::Lidar, 3, k, 10_000 + k), 0);
+        }
+        c.record(&timing(ServiceId::Lidar, 3, 99, 12_345_000_000), 0);
+        // Beyond a minute is recorded as a minute.
+        c.record(&timing(ServiceId::Lidar, 3, 100, 3_600_000_000_000), 0);
+        let report = c.report();
+        let row = report.row("lidar", Measure::WakeLateness).unwrap();
+        assert_eq!(row.count, 101);
+        assert!((row.p50_us - 10.049).abs() < 0.011, "{row:?}");
+        assert!((row.p99_us / 12_345_000.0 - 1.0).abs() < 1e-3, "{row:?}");
+        assert!((row.max_us / 60_000_000.0 - 1.0).abs() < 1e-3, "{row:?}");
+    }
+
+    #[test]
     fn the_final_report_carries_every_bucket_and_the_live_one_none() {
         let mut c = Collector::default();
         for k in 0..500u64 {
@@ -649,7 +677,7 @@ mod tests {
         assert_eq!(counted, 500);
         let mut rebuilt = histogram();
         for &(value, n) in &row.buckets_ns {
-            rebuilt.record_n(value, n).unwrap();
+            rebuilt.record_n(value, u32::try_from(n).unwrap()).unwrap();
         }
         assert_eq!(rebuilt.value_at_quantile(0.99), {
             let h = &c.histograms[&("tracker".to_string(), Measure::WakeLateness)];

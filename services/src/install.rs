@@ -64,9 +64,11 @@ const DEFAULT_CONFIG: &str = "/etc/dodger/dodger.toml";
 /// Where to install.
 #[derive(Debug, Clone)]
 pub struct InstallOptions {
-    /// The binary to install (usually the running one).
+    /// The `dodger` binary to install (usually the running one); the
+    /// `dodger-service` beside it is installed with it.
     pub executable: PathBuf,
-    /// Installation prefix: `<prefix>/bin/dodger`, `<prefix>/share/dodger`.
+    /// Installation prefix: `<prefix>/bin/dodger` and
+    /// `<prefix>/bin/dodger-service`, `<prefix>/share/dodger`.
     pub prefix: PathBuf,
     /// Folder of the configuration file.
     pub config_dir: PathBuf,
@@ -106,6 +108,22 @@ fn write(path: &Path, contents: &[u8]) -> Result<(), InstallError> {
     std::fs::write(path, contents).map_err(error)
 }
 
+/// Copies the executable `source` to `target`, mode 0755.
+fn install_executable(source: &Path, target: &Path) -> Result<(), InstallError> {
+    let binary = std::fs::read(source).map_err(|source_error| InstallError {
+        path: source.display().to_string(),
+        source: source_error,
+    })?;
+    write(target, &binary)?;
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(target, std::fs::Permissions::from_mode(0o755)).map_err(|source| {
+        InstallError {
+            path: target.display().to_string(),
+            source,
+        }
+    })
+}
+
 /// Installs everything; returns the files written. An existing
 /// configuration file is kept.
 pub fn install(options: &InstallOptions) -> Result<Vec<PathBuf>, InstallError> {
@@ -114,21 +132,14 @@ pub fn install(options: &InstallOptions) -> Result<Vec<PathBuf>, InstallError> {
     let share = options.prefix.join("share/dodger");
     let config = options.config_dir.join("dodger.toml");
 
-    let binary = std::fs::read(&options.executable).map_err(|source| InstallError {
-        path: options.executable.display().to_string(),
-        source,
-    })?;
-    write(&bin, &binary)?;
-    {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).map_err(
-            |source| InstallError {
-                path: bin.display().to_string(),
-                source,
-            },
-        )?;
+    let service_bin = bin.with_file_name(crate::process::SERVICE_EXECUTABLE);
+    let service_source = options
+        .executable
+        .with_file_name(crate::process::SERVICE_EXECUTABLE);
+    for (source, target) in [(&options.executable, &bin), (&service_source, &service_bin)] {
+        install_executable(source, target)?;
+        written.push(target.clone());
     }
-    written.push(bin.clone());
     for (name, text) in SCENARIOS {
         let path = share.join("scenarios").join(name);
         write(&path, text.as_bytes())?;

@@ -23,6 +23,7 @@ use nix::unistd::Pid;
 use serde::Serialize;
 
 use crate::config::{DriverKind, Service, ServiceConfig};
+use crate::process::ServiceProgram;
 use runtime::clock::s_to_ns;
 use runtime::ipc::{
     Bus, BusError, cleanup_dead_nodes, iceoryx2_config, remove_global_segment_if_unused,
@@ -86,16 +87,16 @@ pub enum RunMode {
 pub struct LaunchOptions {
     /// The set's configuration.
     pub config: ServiceConfig,
-    /// The `dodger` executable the children run.
-    pub executable: PathBuf,
+    /// What the children run.
+    pub program: ServiceProgram,
     /// How long to run.
     pub mode: RunMode,
     /// Write a CSV row per velocity command here (flushed every second and
     /// at the end, so a killed launcher loses at most the last second).
     pub timeline: Option<PathBuf>,
-    /// Extra processes to start with the set (name, arguments after the
-    /// executable, to which `--config <the effective configuration>` is
-    /// added), e.g. the monitor; they are stopped last.
+    /// Extra processes of the set to start with the stages (the process's
+    /// name, arguments after it, to which `--config <the effective
+    /// configuration>` is added), e.g. the monitor; they are stopped last.
     pub companions: Vec<(String, Vec<String>)>,
 }
 
@@ -231,22 +232,17 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
     let mut children: Vec<Supervised> = options
         .companions
         .iter()
-        .map(|(name, args)| {
-            let mut args = args.clone();
-            args.extend(["--config".to_string(), config_arg.clone()]);
-            (name.clone(), args)
+        .map(|(name, extra)| {
+            let args = extra
+                .iter()
+                .cloned()
+                .chain(["--config".to_string(), config_arg.clone()]);
+            (name.clone(), options.program.args(name, args))
         })
         // Downstream first, so every listener exists before the first scan.
         .chain(Service::ALL.iter().rev().map(|s| {
-            (
-                s.name().to_string(),
-                vec![
-                    "service".into(),
-                    s.name().into(),
-                    "--config".into(),
-                    config_arg.clone(),
-                ],
-            )
+            let args = ["--config".to_string(), config_arg.clone()];
+            (s.name().to_string(), options.program.args(s.name(), args))
         }))
         .map(|(name, args)| Supervised {
             name,
@@ -258,7 +254,7 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
         })
         .collect();
     for child in &mut children {
-        child.spawn(&options.executable)?;
+        child.spawn(&options.program.executable)?;
     }
     tracing::info!(processes = children.len(), driver = ?config.lidar.driver, "service set started");
 
@@ -333,7 +329,7 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
         }
         supervise(
             &mut children,
-            &options.executable,
+            &options.program.executable,
             backoff_min,
             backoff_max,
             &mut summary,

@@ -20,6 +20,7 @@ pub mod install;
 pub mod launcher;
 pub mod odometry_history;
 pub mod offline;
+pub mod process;
 pub mod replay;
 pub mod stage;
 pub mod stages;

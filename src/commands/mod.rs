@@ -60,19 +60,17 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// The log level: `DODGER_LOG` (error, warn, info, debug, trace), else info.
-pub fn log_level() -> tracing::Level {
-    std::env::var("DODGER_LOG")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(tracing::Level::INFO)
-}
+pub use services::process::log_level;
 
 /// The exit status for an error: 2 for bad input or configuration, 1 otherwise.
 pub fn exit_code(error: &anyhow::Error) -> ExitCode {
-    let bad_input = error
-        .chain()
-        .any(|cause| cause.is::<ConfigError>() || cause.is::<InputError>());
+    let bad_input = error.chain().any(|cause| {
+        cause.is::<ConfigError>()
+            || cause.is::<InputError>()
+            || cause
+                .downcast_ref::<services::process::ProcessError>()
+                .is_some_and(services::process::ProcessError::is_bad_input)
+    });
     if bad_input {
         ExitCode::from(2)
     } else {

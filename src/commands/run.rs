@@ -8,6 +8,7 @@ use monitor::{Measure, Report, report_file};
 use runtime::{logging, waiter};
 use services::config::{DriverKind, ServiceConfig, load};
 use services::launcher::{LaunchOptions, RunMode, RunSummary, launch};
+use services::process::ServiceProgram;
 
 use super::InputError;
 use crate::cli::{DriverArg, RunArgs, SetArgs};
@@ -72,7 +73,9 @@ fn start(args: &SetArgs, mode: RunMode) -> Result<(RunSummary, Option<Report>)> 
     if config.lidar.odometry == services::config::OdometrySource::None {
         println!("no odometry: tracking as a sensor at rest");
     }
-    let executable = std::env::current_exe().context("cannot find the dodger executable")?;
+    let program = ServiceProgram::beside(
+        &std::env::current_exe().context("cannot find the dodger executable")?,
+    );
     // The monitor writes its report here; the summary reads it at the end.
     let report_dir = match &config.monitor.report_dir {
         Some(dir) => dir.clone(),
@@ -83,31 +86,30 @@ fn start(args: &SetArgs, mode: RunMode) -> Result<(RunSummary, Option<Report>)> 
         companions.push((
             "monitor".to_string(),
             vec![
-                "service".into(),
-                "monitor".into(),
                 "--set".into(),
                 format!("monitor.report_dir={:?}", report_dir.display().to_string()),
             ],
         ));
     }
     if config.bridge.enabled {
-        companions.push((
-            "bridge".to_string(),
-            vec!["service".into(), "bridge".into()],
-        ));
+        companions.push(("bridge".to_string(), Vec::new()));
     }
     // The monitor reads the same configuration file as the stages.
     let options = LaunchOptions {
         config,
-        executable,
+        program,
         mode,
         timeline: args.timeline.clone(),
         companions,
     };
     let summary = launch(&options)?;
     let report = Report::read(&report_file(&report_dir)).ok();
-    if options.config.monitor.report_dir.is_none() {
-        let _ = std::fs::remove_dir_all(&report_dir);
+    match (&options.config.monitor.report_dir, &report) {
+        (Some(dir), Some(report)) => super::service::draw_report(report, dir)?,
+        (Some(_), None) => {}
+        (None, _) => {
+            let _ = std::fs::remove_dir_all(&report_dir);
+        }
     }
     Ok((summary, report))
 }

@@ -1,38 +1,14 @@
-//! `dodger service NAME`: one process of the set, as the launcher and the
-//! systemd units start it.
+//! `dodger service NAME`: one process of the set, the same code as the
+//! lean `dodger-service NAME` the launcher and the systemd units start.
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use runtime::{logging, waiter};
-use services::config::{Service, load};
-use services::launcher::die_with_parent;
 
 use crate::cli::{MonitorArgs, ServiceArgs};
 
 /// Runs the named process until SIGINT or SIGTERM.
 pub fn run(args: &ServiceArgs) -> Result<()> {
-    die_with_parent();
-    waiter::block_termination_signals()?;
-    let log = logging::init(super::log_level());
-    let config = load(args.config.as_deref(), &args.settings)?;
-    let drops = log.as_ref().map(logging::LogGuard::dropped_counter);
-    if args.name == "monitor" {
-        let report = monitor::run(&config.prefix, &config.monitor)?;
-        if let Some(dir) = &config.monitor.report_dir {
-            draw_report(&report, dir)?;
-        }
-        return Ok(());
-    }
-    if args.name == "bridge" {
-        services::bridge::run(&config)?;
-        return Ok(());
-    }
-    let Some(service) = Service::from_name(&args.name) else {
-        bail!(
-            "unknown service `{}`: one of lidar, tracker, fuzzy-controller, actuator, monitor, bridge",
-            args.name
-        );
-    };
-    services::run_service(service, &config, drops)?;
+    services::process::run(&args.name, args.config.as_deref(), &args.settings)?;
     Ok(())
 }
 

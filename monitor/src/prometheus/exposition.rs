@@ -58,7 +58,7 @@ pub fn render(collector: &Collector, report: &Report) -> String {
             let low_ns = h.lowest_equivalent(value.value_iterated_to());
             if let Some(first) = bounds_ns.iter().position(|&b| low_ns <= b) {
                 for count in &mut cumulative[first..] {
-                    *count += value.count_at_value();
+                    *count += u64::from(value.count_at_value());
                 }
             }
         }

@@ -18,6 +18,7 @@ use clap::Args;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use serde::Serialize;
+use services::process::ServiceProgram;
 
 /// `dodger bench memory`
 #[derive(Debug, Clone, Args)]
@@ -154,10 +155,12 @@ pub fn run(args: &MemoryArgs) -> Result<()> {
     if let Some(status) = launcher.0.try_wait()? {
         bail!("`dodger up` ended before it was measured: {status}");
     }
-    let shown = executable.display().to_string();
+    // The executable the launcher starts the services with.
+    let program = ServiceProgram::beside(&executable);
+    let shown = program.executable.display().to_string();
     let mut services = Vec::new();
     for pid in children(launcher_pid)? {
-        let Some(service) = service_name(pid) else {
+        let Some(service) = service_name(pid, &program) else {
             continue;
         };
         let smaps = std::fs::read_to_string(format!("/proc/{pid}/smaps"))
@@ -177,6 +180,7 @@ pub fn run(args: &MemoryArgs) -> Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&services)?);
     } else {
+        println!("services run by {shown}");
         print_table(&services);
     }
     Ok(())
@@ -244,14 +248,25 @@ fn children(parent: i32) -> Result<Vec<i32>> {
     Ok(out)
 }
 
-/// The service a `dodger service NAME` process runs.
-fn service_name(pid: i32) -> Option<String> {
+/// The service process `pid` runs, if `program` started it.
+fn service_name(pid: i32, program: &ServiceProgram) -> Option<String> {
     let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).ok()?;
-    let args: Vec<&[u8]> = cmdline.split(|&b| b == 0).collect();
-    let at = args.iter().position(|a| *a == b"service")?;
-    args.get(at + 1)
-        .and_then(|name| std::str::from_utf8(name).ok())
-        .map(str::to_string)
+    let args: Vec<&str> = cmdline
+        .split(|&b| b == 0)
+        .map(|a| std::str::from_utf8(a).unwrap_or(""))
+        .collect();
+    let leading = program.leading_args.iter().map(String::as_str);
+    if !args
+        .get(1..)?
+        .iter()
+        .copied()
+        .take(program.leading_args.len())
+        .eq(leading)
+    {
+        return None;
+    }
+    args.get(1 + program.leading_args.len())
+        .map(|name| name.to_string())
 }
 
 fn threads(pid: i32) -> Option<u32> {

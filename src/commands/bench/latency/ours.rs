@@ -8,6 +8,7 @@ use lidar_driver_sim::Scenario;
 use monitor::{Report, report_file};
 use services::config::{Layers, ServiceConfig};
 use services::launcher::{LaunchOptions, RunMode, RunSummary, launch};
+use services::process::ServiceProgram;
 
 use super::super::LatencyArgs;
 use super::{PREFIX, join};
@@ -64,7 +65,7 @@ pub fn our_set(
     let quote = |p: &Path| format!("{:?}", p.display().to_string());
     let options = LaunchOptions {
         config: config.clone(),
-        executable: std::env::current_exe().context("cannot find dodger")?,
+        program: ServiceProgram::beside(&std::env::current_exe().context("cannot find dodger")?),
         // The sim ends the episode after `sim_s`; the limit only guards
         // against a set that never gets going.
         mode: RunMode::Episode {
@@ -74,8 +75,6 @@ pub fn our_set(
         companions: vec![(
             "monitor".to_string(),
             vec![
-                "service".into(),
-                "monitor".into(),
                 "--set".into(),
                 format!("monitor.report_dir={}", quote(&report_dir)),
             ],
