@@ -311,11 +311,15 @@ pub struct ServiceArgs {
     /// bridge.
     pub name: String,
     /// The configuration file.
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", conflicts_with = "plan")]
     pub config: Option<PathBuf>,
     /// Override one configuration key (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "KEY=VALUE", conflicts_with = "plan")]
     pub settings: Vec<String>,
+    /// The run plan a launcher resolved (JSON), in place of the
+    /// configuration.
+    #[arg(long, value_name = "F")]
+    pub plan: Option<PathBuf>,
 }
 
 /// `dodger monitor`

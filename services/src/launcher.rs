@@ -22,7 +22,8 @@ use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use serde::Serialize;
 
-use crate::config::{DriverKind, Service, ServiceConfig};
+use crate::config::{DriverKind, Service};
+use crate::plan::RunPlan;
 use crate::process::ServiceProgram;
 use runtime::clock::s_to_ns;
 use runtime::ipc::{
@@ -42,9 +43,9 @@ pub enum LaunchError {
         /// What the system said.
         source: std::io::Error,
     },
-    /// The effective configuration could not be written.
-    #[error("cannot write the configuration file {path}: {reason}")]
-    ConfigFile {
+    /// The run plan could not be written.
+    #[error("cannot write the run plan {path}: {reason}")]
+    PlanFile {
         /// Where.
         path: String,
         /// What went wrong.
@@ -85,8 +86,8 @@ pub enum RunMode {
 /// What to launch.
 #[derive(Debug, Clone)]
 pub struct LaunchOptions {
-    /// The set's configuration.
-    pub config: ServiceConfig,
+    /// The run's plan (configuration and scenario), handed to every child.
+    pub plan: RunPlan,
     /// What the children run.
     pub program: ServiceProgram,
     /// How long to run.
@@ -94,10 +95,9 @@ pub struct LaunchOptions {
     /// Write a CSV row per velocity command here (flushed every second and
     /// at the end, so a killed launcher loses at most the last second).
     pub timeline: Option<PathBuf>,
-    /// Extra processes of the set to start with the stages (the process's
-    /// name, arguments after it, to which `--config <the effective
-    /// configuration>` is added), e.g. the monitor; they are stopped last.
-    pub companions: Vec<(String, Vec<String>)>,
+    /// Extra processes of the set to start with the stages, by name (the
+    /// monitor, the bridge); they are stopped last.
+    pub companions: Vec<String>,
 }
 
 /// How the episode went, as the launcher saw it.
@@ -211,14 +211,14 @@ const STOP_GRACE: Duration = Duration::from_secs(3);
 
 /// Starts the set, runs it as `options.mode` says, stops it and reports.
 pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
-    let config = &options.config;
+    let config = &options.plan.config;
     let iox_config = iceoryx2_config(&config.prefix)?;
     let dead = cleanup_dead_nodes(&iox_config);
     if dead > 0 {
         tracing::warn!(dead, "removed what killed processes of an earlier run left");
     }
-    let config_file = write_effective_config(config)?;
-    let _remove_config = RemoveOnDrop(config_file.clone());
+    let plan_file = write_plan(&options.plan)?;
+    let _remove_plan = RemoveOnDrop(plan_file.clone());
 
     let bus = Bus::open(&config.prefix, "launcher")?;
     let mut status = bus.subscriber::<SimStatus>(topic::SIM_STATUS)?;
@@ -228,22 +228,17 @@ pub fn launch(options: &LaunchOptions) -> Result<RunSummary, LaunchError> {
         None => None,
     };
 
-    let config_arg = config_file.display().to_string();
+    let plan_arg = plan_file.display().to_string();
     let mut children: Vec<Supervised> = options
         .companions
         .iter()
-        .map(|(name, extra)| {
-            let args = extra
-                .iter()
-                .cloned()
-                .chain(["--config".to_string(), config_arg.clone()]);
-            (name.clone(), options.program.args(name, args))
-        })
+        .map(String::as_str)
         // Downstream first, so every listener exists before the first scan.
-        .chain(Service::ALL.iter().rev().map(|s| {
-            let args = ["--config".to_string(), config_arg.clone()];
-            (s.name().to_string(), options.program.args(s.name(), args))
-        }))
+        .chain(Service::ALL.iter().rev().map(|s| s.name()))
+        .map(|name| {
+            let args = ["--plan".to_string(), plan_arg.clone()];
+            (name.to_string(), options.program.args(name, args))
+        })
         .map(|(name, args)| Supervised {
             name,
             args,
@@ -509,28 +504,26 @@ impl Timeline {
     }
 }
 
-/// The start of the name of the effective-configuration files the
-/// launchers of `prefix` write in the temp folder (`{stem}{pid}.toml`).
-pub fn effective_config_stem(prefix: &str) -> String {
+/// The start of the name of the run-plan files the launchers of `prefix`
+/// write in the temp folder (`{stem}{pid}.json`).
+pub fn plan_file_stem(prefix: &str) -> String {
     format!("dodger-{}-", runtime::ipc::file_prefix(prefix))
 }
 
-fn write_effective_config(config: &ServiceConfig) -> Result<PathBuf, LaunchError> {
-    let stem = effective_config_stem(&config.prefix);
-    remove_configs_of_dead_launchers(&stem);
-    let path = std::env::temp_dir().join(format!("{stem}{}.toml", std::process::id()));
-    let error = |reason: String| LaunchError::ConfigFile {
+fn write_plan(plan: &RunPlan) -> Result<PathBuf, LaunchError> {
+    let stem = plan_file_stem(&plan.config.prefix);
+    remove_plans_of_dead_launchers(&stem);
+    let path = std::env::temp_dir().join(format!("{stem}{}.json", std::process::id()));
+    plan.write(&path).map_err(|e| LaunchError::PlanFile {
         path: path.display().to_string(),
-        reason,
-    };
-    let text = toml::to_string(config).map_err(|e| error(e.to_string()))?;
-    std::fs::write(&path, text).map_err(|e| error(e.to_string()))?;
+        reason: e.to_string(),
+    })?;
     Ok(path)
 }
 
-/// Removes the `{stem}{pid}.toml` files of launchers that are gone (a
+/// Removes the `{stem}{pid}.json` files of launchers that are gone (a
 /// SIGKILLed launcher cannot remove its own).
-fn remove_configs_of_dead_launchers(stem: &str) {
+fn remove_plans_of_dead_launchers(stem: &str) {
     let Ok(entries) = std::fs::read_dir(std::env::temp_dir()) else {
         return;
     };
@@ -539,7 +532,7 @@ fn remove_configs_of_dead_launchers(stem: &str) {
         let Some(pid) = name
             .to_str()
             .and_then(|n| n.strip_prefix(stem))
-            .and_then(|rest| rest.strip_suffix(".toml"))
+            .and_then(|rest| rest.strip_suffix(".json"))
             .and_then(|pid| pid.parse::<i32>().ok())
         else {
             continue;

@@ -20,6 +20,7 @@ pub mod install;
 pub mod launcher;
 pub mod odometry_history;
 pub mod offline;
+pub mod plan;
 pub mod process;
 pub mod replay;
 pub mod stage;
@@ -28,11 +29,11 @@ pub mod stages;
 /// The logging queue's counter of dropped records, when logging is on.
 pub type LogDrops = Option<Arc<AtomicU64>>;
 
-/// Runs stage `service` of the set configured by `config` until SIGINT or
-/// SIGTERM. Call [`runtime::waiter::block_termination_signals`] first.
+/// Runs stage `service` of the run `plan` until SIGINT or SIGTERM. Call
+/// [`runtime::waiter::block_termination_signals`] first.
 pub fn run_service(
     service: config::Service,
-    config: &config::ServiceConfig,
+    plan: &plan::RunPlan,
     log_drops: LogDrops,
 ) -> Result<(), stage::StageError> {
     // The span's name is what every log record of the process starts with.
@@ -44,9 +45,9 @@ pub fn run_service(
     };
     let _entered = span.enter();
     match service {
-        config::Service::Lidar => stages::lidar::run(config, log_drops),
-        config::Service::Tracker => stages::tracker::run(config, log_drops),
-        config::Service::FuzzyController => stages::fuzzy_controller::run(config, log_drops),
-        config::Service::Actuator => stages::actuator::run(config, log_drops),
+        config::Service::Lidar => stages::lidar::run(plan, log_drops),
+        config::Service::Tracker => stages::tracker::run(plan, log_drops),
+        config::Service::FuzzyController => stages::fuzzy_controller::run(plan, log_drops),
+        config::Service::Actuator => stages::actuator::run(plan, log_drops),
     }
 }

@@ -10,6 +10,7 @@ use controller::config::ConfigError;
 
 use crate::config::{Service, load};
 use crate::launcher::die_with_parent;
+use crate::plan::RunPlan;
 use crate::stage::StageError;
 
 /// The names [`Process::from_name`] knows, for messages.
@@ -75,29 +76,49 @@ pub fn log_level() -> tracing::Level {
         .unwrap_or(tracing::Level::INFO)
 }
 
-/// Runs the process `name` with the configuration `config_file` (the
-/// default search when `None`) and the `key=value` overrides, until
-/// SIGINT or SIGTERM. Returns the monitor's report when the process is the
-/// monitor.
-pub fn run(
-    name: &str,
-    config_file: Option<&Path>,
-    settings: &[String],
-) -> Result<Option<monitor::Report>, ProcessError> {
+/// Where a process takes its values from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PlanSource {
+    /// A run plan the launcher resolved (`--plan F`, JSON).
+    Plan(PathBuf),
+    /// The configuration file (`--config F`, else the default search) and
+    /// `key=value` overrides, resolved here.
+    Config {
+        /// The file, if named.
+        file: Option<PathBuf>,
+        /// The `--set` overrides.
+        settings: Vec<String>,
+    },
+}
+
+impl PlanSource {
+    /// The run plan this source gives.
+    pub fn resolve(&self) -> Result<RunPlan, ConfigError> {
+        match self {
+            Self::Plan(path) => RunPlan::read(path),
+            Self::Config { file, settings } => RunPlan::resolve(load(file.as_deref(), settings)?),
+        }
+    }
+}
+
+/// Runs the process `name` on the plan `source` gives until SIGINT or
+/// SIGTERM. Returns the monitor's report when the process is the monitor.
+pub fn run(name: &str, source: &PlanSource) -> Result<Option<monitor::Report>, ProcessError> {
     let process = Process::from_name(name).ok_or_else(|| ProcessError::UnknownName(name.into()))?;
     die_with_parent();
     waiter::block_termination_signals()?;
     let log = logging::init(log_level());
-    let config = load(config_file, settings)?;
+    let plan = source.resolve()?;
+    let config = &plan.config;
     match process {
         Process::Monitor => Ok(Some(monitor::run(&config.prefix, &config.monitor)?)),
         Process::Bridge => {
-            crate::bridge::run(&config)?;
+            crate::bridge::run(config)?;
             Ok(None)
         }
         Process::Stage(service) => {
             let drops = log.as_ref().map(logging::LogGuard::dropped_counter);
-            crate::run_service(service, &config, drops)?;
+            crate::run_service(service, &plan, drops)?;
             Ok(None)
         }
     }

@@ -30,6 +30,9 @@ pub enum StageError {
     /// The configuration of a part (scenario, rule base) is invalid.
     #[error(transparent)]
     Config(#[from] controller::config::ConfigError),
+    /// The sim driver was asked for but the run plan holds no scenario.
+    #[error("the sim driver needs the run plan's scenario, and it holds none")]
+    NoScenario,
     /// The replay recording could not be read.
     #[error(transparent)]
     Replay(#[from] crate::replay::ReplayError),

@@ -8,6 +8,7 @@ use monitor::{Measure, Report, report_file};
 use runtime::{logging, waiter};
 use services::config::{DriverKind, ServiceConfig, load};
 use services::launcher::{LaunchOptions, RunMode, RunSummary, launch};
+use services::plan::RunPlan;
 use services::process::ServiceProgram;
 
 use super::InputError;
@@ -76,27 +77,25 @@ fn start(args: &SetArgs, mode: RunMode) -> Result<(RunSummary, Option<Report>)> 
     let program = ServiceProgram::beside(
         &std::env::current_exe().context("cannot find the dodger executable")?,
     );
-    // The monitor writes its report here; the summary reads it at the end.
-    let report_dir = match &config.monitor.report_dir {
-        Some(dir) => dir.clone(),
-        None => std::env::temp_dir().join(format!("dodger-report-{}", std::process::id())),
-    };
+    // The monitor writes its report here (a temporary folder unless one is
+    // configured); the summary reads it at the end.
+    let keep_report = config.monitor.report_dir.is_some();
+    let report_dir = config
+        .monitor
+        .report_dir
+        .get_or_insert_with(|| {
+            std::env::temp_dir().join(format!("dodger-report-{}", std::process::id()))
+        })
+        .clone();
     let mut companions = Vec::new();
     if config.launcher.monitor && !args.no_monitor {
-        companions.push((
-            "monitor".to_string(),
-            vec![
-                "--set".into(),
-                format!("monitor.report_dir={:?}", report_dir.display().to_string()),
-            ],
-        ));
+        companions.push("monitor".to_string());
     }
     if config.bridge.enabled {
-        companions.push(("bridge".to_string(), Vec::new()));
+        companions.push("bridge".to_string());
     }
-    // The monitor reads the same configuration file as the stages.
     let options = LaunchOptions {
-        config,
+        plan: RunPlan::resolve(config)?,
         program,
         mode,
         timeline: args.timeline.clone(),
@@ -104,10 +103,10 @@ fn start(args: &SetArgs, mode: RunMode) -> Result<(RunSummary, Option<Report>)> 
     };
     let summary = launch(&options)?;
     let report = Report::read(&report_file(&report_dir)).ok();
-    match (&options.config.monitor.report_dir, &report) {
-        (Some(dir), Some(report)) => super::service::draw_report(report, dir)?,
-        (Some(_), None) => {}
-        (None, _) => {
+    match (keep_report, &report) {
+        (true, Some(report)) => super::service::draw_report(report, &report_dir)?,
+        (true, None) => {}
+        (false, _) => {
             let _ = std::fs::remove_dir_all(&report_dir);
         }
     }

@@ -3,12 +3,20 @@
 
 use anyhow::Result;
 use runtime::{logging, waiter};
+use services::process::PlanSource;
 
 use crate::cli::{MonitorArgs, ServiceArgs};
 
 /// Runs the named process until SIGINT or SIGTERM.
 pub fn run(args: &ServiceArgs) -> Result<()> {
-    services::process::run(&args.name, args.config.as_deref(), &args.settings)?;
+    let source = match &args.plan {
+        Some(plan) => PlanSource::Plan(plan.clone()),
+        None => PlanSource::Config {
+            file: args.config.clone(),
+            settings: args.settings.clone(),
+        },
+    };
+    services::process::run(&args.name, &source)?;
     Ok(())
 }
 

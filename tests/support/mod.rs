@@ -292,8 +292,8 @@ impl Drop for TestSet {
         for path in shm_entries(&self.prefix) {
             let _ = std::fs::remove_file(path);
         }
-        // The effective configuration a killed launcher left behind.
-        let stem = services::launcher::effective_config_stem(&self.prefix);
+        // The run plan a killed launcher left behind.
+        let stem = services::launcher::plan_file_stem(&self.prefix);
         for entry in std::fs::read_dir(std::env::temp_dir())
             .into_iter()
             .flatten()

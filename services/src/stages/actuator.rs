@@ -29,7 +29,7 @@ use runtime::clock::s_to_ns;
 use runtime::ipc::{Bus, TopicPublisher, TopicSubscriber};
 use runtime::stage::{Cx, Stage, Tick};
 
-use super::{robot_params, start_pose};
+use crate::plan::RunPlan;
 
 /// Where the wheel speeds go: one implementation per kind of robot base.
 pub trait WheelBackend {
@@ -272,9 +272,9 @@ pub fn ports(config: &ServiceConfig) -> Ports {
 
 /// Runs the actuator until SIGINT or SIGTERM; on the way out the wheels
 /// are set to zero.
-pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError> {
-    let mut rt = StageRuntime::start(Service::Actuator, config, log_drops)?;
-    let mut stage = ActuatorStage::new(config, &rt.bus)?;
+pub fn run(plan: &RunPlan, log_drops: LogDrops) -> Result<(), StageError> {
+    let mut rt = StageRuntime::start(Service::Actuator, &plan.config, log_drops)?;
+    let mut stage = ActuatorStage::new(plan, &rt.bus)?;
     let period_ns = stage.period_ns;
     rt.run(&mut stage, period_ns)?;
     tracing::info!("wheels set to zero");
@@ -298,11 +298,12 @@ pub struct ActuatorStage {
 }
 
 impl ActuatorStage {
-    /// Opens the ports on `bus` and connects the backend of `config`.
-    pub fn new(config: &ServiceConfig, bus: &Bus) -> Result<Self, StageError> {
+    /// Opens the ports on `bus` and connects the backend the plan configures.
+    pub fn new(plan: &RunPlan, bus: &Bus) -> Result<Self, StageError> {
+        let config = &plan.config;
         let commands = bus.subscriber::<VelocityCommand>(topic::CMD)?;
         let states = bus.publisher::<ActuatorState>(topic::ACTUATOR)?;
-        let robot = robot_params(config)?;
+        let robot = plan.robot_params();
         let backend: Box<dyn WheelBackend> = match config.actuator.backend {
             BackendKind::Sim => Box::new(SimBackend::new(bus)?),
             BackendKind::None => Box::new(NoBackend),
@@ -326,7 +327,7 @@ impl ActuatorStage {
             states,
             backend,
             period_ns: s_to_ns(1.0 / config.actuator.rate_hz),
-            integrator: OdometryIntegrator::new(start_pose(config)?, robot.wheel_base_m),
+            integrator: OdometryIntegrator::new(plan.start_pose(), robot.wheel_base_m),
             last_measured_ns: None,
             watchdog: Watchdog::new(timeout_ns, robot.max_wheel_speed_m_s, robot.max_accel_m_s2),
             measured: (0.0, 0.0),
@@ -557,7 +558,8 @@ mod tests {
         config.lidar.scenario = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../scenarios/paper-crossing.toml");
         config.actuator.backend = BackendKind::None;
-        let mut stage = ActuatorStage::new(&config, &bus).unwrap();
+        let plan = crate::plan::RunPlan::resolve(config).unwrap();
+        let mut stage = ActuatorStage::new(&plan, &bus).unwrap();
         let mut commands = bus.publisher::<VelocityCommand>(topic::CMD).unwrap();
         let mut states = bus.subscriber::<ActuatorState>(topic::ACTUATOR).unwrap();
         let clock = ManualClock::at(1_000 * MS);

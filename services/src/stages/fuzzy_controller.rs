@@ -29,22 +29,23 @@ use runtime::clock::{monotonic_ns, s_to_ns};
 use runtime::ipc::{Bus, TopicSubscriber};
 
 use super::input_driven::{self, InputDriven};
-use super::{controller_plan, robot_params};
 use crate::LogDrops;
 use crate::config::{Service, ServiceConfig};
 use crate::odometry_history::OdometryHistory;
+use crate::plan::RunPlan;
 use crate::stage::{Ports, StageError};
 
 /// Runs the fuzzy controller until SIGINT or SIGTERM.
-pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError> {
-    input_driven::run(logic(config)?, config, log_drops)
+pub fn run(plan: &RunPlan, log_drops: LogDrops) -> Result<(), StageError> {
+    input_driven::run(logic(plan)?, &plan.config, log_drops)
 }
 
 /// The controller's logic under `config`: the run's plan (speed law,
 /// supervisor, planner, route) for the run's robot.
-pub fn logic(config: &ServiceConfig) -> Result<ControllerStage, StageError> {
-    let robot = robot_params(config)?;
-    let plan = controller_plan(config)?;
+pub fn logic(run_plan: &RunPlan) -> Result<ControllerStage, StageError> {
+    let config = &run_plan.config;
+    let robot = run_plan.robot_params();
+    let plan = run_plan.controller_plan();
     let velocity = plan
         .config
         .velocity(robot, &plan.base_dir, "[controller]")?;

@@ -17,6 +17,7 @@ use crate::drivers::ros2::Ros2Driver;
 use crate::drivers::rplidar::RplidarDriver;
 use crate::drivers::sim::SimDriver;
 use crate::drivers::{LidarDriver, TickOutcome};
+use crate::plan::RunPlan;
 use crate::stage::{Ports, StageError, StageRuntime};
 
 /// The lidar's topics under `config`, its driver's included: the sim
@@ -55,9 +56,9 @@ pub fn ports(config: &ServiceConfig) -> Ports {
 
 /// Runs the lidar until SIGINT or SIGTERM (a finished recording keeps the
 /// process alive, publishing nothing, until it is told to stop).
-pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError> {
-    let mut rt = StageRuntime::start(Service::Lidar, config, log_drops)?;
-    let mut stage = LidarStage::new(config, &rt.bus)?;
+pub fn run(plan: &RunPlan, log_drops: LogDrops) -> Result<(), StageError> {
+    let mut rt = StageRuntime::start(Service::Lidar, &plan.config, log_drops)?;
+    let mut stage = LidarStage::new(plan, &rt.bus)?;
     let period_ns = stage.driver.tick_period_ns();
     rt.run(&mut stage, period_ns)
 }
@@ -72,14 +73,13 @@ pub struct LidarStage {
 }
 
 impl LidarStage {
-    /// Brings up the driver of `config` and opens the ports on `bus`.
-    pub fn new(config: &ServiceConfig, bus: &Bus) -> Result<Self, StageError> {
-        let driver: Box<dyn LidarDriver> = match config.lidar.driver {
-            DriverKind::Sim => {
-                let scenario = lidar_driver_sim::Scenario::load(&config.lidar.scenario)?;
-                Box::new(SimDriver::new(&scenario, bus)?)
-            }
-            DriverKind::Replay => {
+    /// Brings up the driver the plan configures and opens the ports on `bus`.
+    pub fn new(plan: &RunPlan, bus: &Bus) -> Result<Self, StageError> {
+        let config = &plan.config;
+        let driver: Box<dyn LidarDriver> = match (config.lidar.driver, &plan.scenario) {
+            (DriverKind::Sim, Some(scenario)) => Box::new(SimDriver::new(scenario, bus)?),
+            (DriverKind::Sim, None) => return Err(StageError::NoScenario),
+            (DriverKind::Replay, _) => {
                 let path = config
                     .lidar
                     .log
@@ -87,15 +87,15 @@ impl LidarStage {
                     .unwrap_or(std::path::Path::new(""));
                 Box::new(ReplayDriver::new(path, config.lidar.speed, bus)?)
             }
-            DriverKind::Rplidar => Box::new(RplidarDriver::new(
+            (DriverKind::Rplidar, _) => Box::new(RplidarDriver::new(
                 &config.lidar,
                 config.timing.input_deadline_scans,
             )?),
-            DriverKind::Hokuyo => Box::new(HokuyoDriver::new(
+            (DriverKind::Hokuyo, _) => Box::new(HokuyoDriver::new(
                 &config.lidar,
                 config.timing.input_deadline_scans,
             )?),
-            DriverKind::Ros2 => {
+            (DriverKind::Ros2, _) => {
                 Box::new(Ros2Driver::new(&config.lidar, bus, config.filter_mode())?)
             }
         };

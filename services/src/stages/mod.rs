@@ -6,16 +6,8 @@ pub mod input_driven;
 pub mod lidar;
 pub mod tracker;
 
-use std::path::{Path, PathBuf};
-
-use controller::geometry::Pose2;
-use controller::pipeline::ControllerConfig;
-use controller::robot::RobotParams;
-use lidar_driver_sim::Scenario;
-use nalgebra::Point2;
-
 use crate::config::{Service, ServiceConfig};
-use crate::stage::{Ports, StageError};
+use crate::stage::Ports;
 
 /// The topics `service` declares under `config`: the one list the wiring
 /// check and the launcher read.
@@ -28,70 +20,13 @@ pub fn ports(service: Service, config: &ServiceConfig) -> Ports {
     }
 }
 
-/// Where odometry starts: the sim robot's start pose (so odometry and the
-/// world agree, as on a robot localised at its start), else the origin.
-pub fn start_pose(config: &ServiceConfig) -> Result<Pose2, StageError> {
-    Ok(if config.simulated_world() {
-        Scenario::load(&config.lidar.scenario)?.robot.start_pose()
-    } else {
-        Pose2::default()
-    })
-}
-
-/// The robot the set drives: the sim scenario's, or the configured one.
-pub fn robot_params(config: &ServiceConfig) -> Result<RobotParams, StageError> {
-    Ok(if config.simulated_world() {
-        Scenario::load(&config.lidar.scenario)?.robot.params()
-    } else {
-        config.robot
-    })
-}
-
-/// The controller settings and route of a run, resolved one way for every
-/// process that needs them (tracker and fuzzy controller alike).
-pub struct ControllerPlan {
-    /// Tracking, speed law, supervisor and planner settings.
-    pub config: ControllerConfig,
-    /// The route, m; the last waypoint is the goal.
-    pub waypoints: Vec<Point2<f64>>,
-    /// The folder relative paths in `config` (a rule base) start from.
-    pub base_dir: PathBuf,
-}
-
-/// The plan of a run: a simulated world's scenario gives its `[controller]`
-/// and route, as lockstep runs it; otherwise `dodger.toml`'s `[controller]`
-/// and `path`.
-pub fn controller_plan(config: &ServiceConfig) -> Result<ControllerPlan, StageError> {
-    Ok(if config.simulated_world() {
-        let scenario = Scenario::load(&config.lidar.scenario)?;
-        ControllerPlan {
-            config: scenario.controller.clone(),
-            waypoints: scenario.waypoints(),
-            base_dir: config
-                .lidar
-                .scenario
-                .parent()
-                .unwrap_or(Path::new("."))
-                .to_path_buf(),
-        }
-    } else {
-        ControllerPlan {
-            config: config.controller.clone(),
-            waypoints: config
-                .path
-                .iter()
-                .map(|p| Point2::new(p[0], p[1]))
-                .collect(),
-            base_dir: PathBuf::from("."),
-        }
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::config::{BackendKind, DriverKind};
+    use crate::plan::RunPlan;
     use runtime::ipc::{Bus, OpenedPort};
+    use std::path::Path;
 
     /// The default set on the repository's paper scenario.
     fn config() -> ServiceConfig {
@@ -137,15 +72,15 @@ mod tests {
     #[test]
     fn each_stage_opens_exactly_the_ports_it_declares() {
         let config = config();
+        let plan = RunPlan::resolve(config.clone()).unwrap();
         let now = runtime::clock::monotonic_ns();
         let b = bus("tracker");
         let _tracker =
-            input_driven::InputStage::new(tracker::logic(&config).unwrap(), &b, &config, now)
-                .unwrap();
+            input_driven::InputStage::new(tracker::logic(&plan), &b, &config, now).unwrap();
         assert_eq!(opened(&b), declared(ports(Service::Tracker, &config)));
         let b = bus("controller");
         let _controller = input_driven::InputStage::new(
-            fuzzy_controller::logic(&config).unwrap(),
+            fuzzy_controller::logic(&plan).unwrap(),
             &b,
             &config,
             now,
@@ -159,7 +94,8 @@ mod tests {
             let mut config = config.clone();
             config.actuator.backend = backend;
             let b = bus(&format!("actuator-{backend:?}"));
-            let _actuator = actuator::ActuatorStage::new(&config, &b).unwrap();
+            let plan = RunPlan::resolve(config.clone()).unwrap();
+            let _actuator = actuator::ActuatorStage::new(&plan, &b).unwrap();
             assert_eq!(
                 opened(&b),
                 declared(ports(Service::Actuator, &config)),
@@ -168,7 +104,7 @@ mod tests {
         }
         assert_eq!(config.lidar.driver, DriverKind::Sim);
         let b = bus("lidar");
-        let _lidar = lidar::LidarStage::new(&config, &b).unwrap();
+        let _lidar = lidar::LidarStage::new(&plan, &b).unwrap();
         assert_eq!(opened(&b), declared(ports(Service::Lidar, &config)));
     }
 }

@@ -10,30 +10,31 @@ use ipc_types::{LaserScan, Odometry, PerceptionStatus, TrackedObstacles, topic};
 use runtime::clock::s_to_ns;
 
 use super::input_driven::{self, InputDriven};
-use super::{controller_plan, robot_params};
 use crate::LogDrops;
-use crate::config::{OdometrySource, Service, ServiceConfig};
+use crate::config::{OdometrySource, Service};
 use crate::odometry_history::OdometryHistory;
+use crate::plan::RunPlan;
 use crate::stage::{Ports, StageError};
 
 /// Runs the tracker until SIGINT or SIGTERM.
-pub fn run(config: &ServiceConfig, log_drops: LogDrops) -> Result<(), StageError> {
-    input_driven::run(logic(config)?, config, log_drops)
+pub fn run(plan: &RunPlan, log_drops: LogDrops) -> Result<(), StageError> {
+    input_driven::run(logic(plan), &plan.config, log_drops)
 }
 
 /// The tracker's logic under `config`: the tracking settings of the run's
 /// plan, the robot's odometry as `lidar.odometry` says.
-pub fn logic(config: &ServiceConfig) -> Result<TrackerStage, StageError> {
-    let robot = robot_params(config)?;
+pub fn logic(plan: &RunPlan) -> TrackerStage {
+    let config = &plan.config;
+    let robot = plan.robot_params();
     let core = TrackerCore::new(
-        Tracker::new(controller_plan(config)?.config.tracking, robot),
+        Tracker::new(plan.controller_plan().config.tracking, robot),
         config.lidar.odometry,
         s_to_ns(config.timing.odometry_timeout_ms * 1e-3),
     );
-    Ok(TrackerStage {
+    TrackerStage {
         core,
         scan_period_s: 0.0,
-    })
+    }
 }
 
 /// The tracker's topics: scans and odometry in, obstacle lists out.

@@ -8,6 +8,7 @@ use lidar_driver_sim::Scenario;
 use monitor::{Report, report_file};
 use services::config::{Layers, ServiceConfig};
 use services::launcher::{LaunchOptions, RunMode, RunSummary, launch};
+use services::plan::RunPlan;
 use services::process::ServiceProgram;
 
 use super::super::LatencyArgs;
@@ -62,9 +63,10 @@ pub fn our_set(
     let sim_s = scenario.duration_s;
     std::fs::write(&scenario_file, toml::to_string(&scenario)?)
         .with_context(|| format!("cannot write {}", scenario_file.display()))?;
-    let quote = |p: &Path| format!("{:?}", p.display().to_string());
+    let mut config = config.clone();
+    config.monitor.report_dir = Some(report_dir.clone());
     let options = LaunchOptions {
-        config: config.clone(),
+        plan: RunPlan::resolve(config)?,
         program: ServiceProgram::beside(&std::env::current_exe().context("cannot find dodger")?),
         // The sim ends the episode after `sim_s`; the limit only guards
         // against a set that never gets going.
@@ -72,13 +74,7 @@ pub fn our_set(
             duration_s: Some(sim_s + 30.0),
         },
         timeline: None,
-        companions: vec![(
-            "monitor".to_string(),
-            vec![
-                "--set".into(),
-                format!("monitor.report_dir={}", quote(&report_dir)),
-            ],
-        )],
+        companions: vec!["monitor".to_string()],
     };
     let run = launch(&options)?;
     let report = Report::read(&report_file(&report_dir))
