@@ -19,26 +19,18 @@
 //!
 //! Stage logic reads the time through [`Cx::now_ns`], a [`Clock`] the loop
 //! is given, so it can be driven in a test with a
-//! [`super::clock::ManualClock`] and a sink that keeps what it is handed:
+//! [`super::clock::ManualClock`] and a [`KeptCycles`] sink that keeps what
+//! it is handed:
 //!
 //! ```
 //! use runtime::clock::{Clock, ManualClock};
 //! use runtime::cycle::CycleStats;
-//! use runtime::stage::{Cx, CycleSink, LoopError};
-//! use ipc_types::{ServiceId, StageTiming};
-//!
-//! #[derive(Default)]
-//! struct Kept(Vec<StageTiming>);
-//! impl CycleSink for Kept {
-//!     fn finished(&mut self, timing: &StageTiming) -> Result<(), LoopError> {
-//!         self.0.push(*timing);
-//!         Ok(())
-//!     }
-//! }
+//! use runtime::stage::{Cx, KeptCycles};
+//! use ipc_types::ServiceId;
 //!
 //! let clock = ManualClock::at(1_000);
 //! let mut stats = CycleStats::new(ServiceId::Tracker, 50_000_000);
-//! let mut kept = Kept::default();
+//! let mut kept = KeptCycles::default();
 //! let mut cx = Cx::new(&clock, &mut stats, &mut kept);
 //! cx.begin(400);
 //! clock.advance(250);
@@ -97,6 +89,19 @@ pub struct NoSink;
 
 impl CycleSink for NoSink {
     fn finished(&mut self, _timing: &StageTiming) -> Result<(), LoopError> {
+        Ok(())
+    }
+}
+
+/// A sink that keeps every timing message it is handed, in order: for
+/// driving a stage's handlers in a unit test and reading its cycles after.
+/// It grows with each cycle, so it is not for a process's loop.
+#[derive(Debug, Default, Clone)]
+pub struct KeptCycles(pub Vec<StageTiming>);
+
+impl CycleSink for KeptCycles {
+    fn finished(&mut self, timing: &StageTiming) -> Result<(), LoopError> {
+        self.0.push(*timing);
         Ok(())
     }
 }
@@ -457,16 +462,6 @@ mod tests {
 
     const MS: u64 = 1_000_000;
 
-    #[derive(Default)]
-    struct Kept(Vec<StageTiming>);
-
-    impl CycleSink for Kept {
-        fn finished(&mut self, timing: &StageTiming) -> Result<(), LoopError> {
-            self.0.push(*timing);
-            Ok(())
-        }
-    }
-
     #[test]
     fn an_input_deadline_is_overdue_periods_after_the_input_then_each_period() {
         let mut d = InputDeadline::new(50 * MS, 3.0, 0);
@@ -493,7 +488,7 @@ mod tests {
     fn a_cycle_counts_only_when_the_stage_ends_it() {
         let clock = ManualClock::at(10 * MS);
         let mut stats = CycleStats::new(ServiceId::Lidar, 5 * MS);
-        let mut kept = Kept::default();
+        let mut kept = KeptCycles::default();
         let mut cx = Cx::new(&clock, &mut stats, &mut kept);
         cx.begin(10 * MS);
         // A wake-up with nothing to do: no end, no cycle.
@@ -513,7 +508,7 @@ mod tests {
     fn a_cycle_that_published_ends_at_the_publish_stamp_on_the_injected_clock() {
         let clock = ManualClock::at(100);
         let mut stats = CycleStats::new(ServiceId::Tracker, MS);
-        let mut kept = Kept::default();
+        let mut kept = KeptCycles::default();
         let mut cx = Cx::new(&clock, &mut stats, &mut kept);
         cx.begin(90);
         cx.stats().output_published(130);

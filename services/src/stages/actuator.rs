@@ -534,20 +534,6 @@ mod tests {
         assert_eq!(w.expires_ns(), None);
     }
 
-    /// Keeps every cycle's timing message.
-    #[derive(Default)]
-    struct Kept(Vec<ipc_types::StageTiming>);
-
-    impl runtime::stage::CycleSink for Kept {
-        fn finished(
-            &mut self,
-            timing: &ipc_types::StageTiming,
-        ) -> Result<(), runtime::stage::LoopError> {
-            self.0.push(*timing);
-            Ok(())
-        }
-    }
-
     #[test]
     fn the_actuator_stops_the_wheels_at_the_expiry_of_the_last_command() {
         use runtime::clock::{Clock, ManualClock};
@@ -562,7 +548,7 @@ mod tests {
         let mut states = bus.subscriber::<ActuatorState>(topic::ACTUATOR).unwrap();
         let clock = ManualClock::at(1_000 * MS);
         let mut stats = runtime::cycle::CycleStats::new(ipc_types::ServiceId::Actuator, 10 * MS);
-        let mut kept = Kept::default();
+        let mut kept = runtime::stage::KeptCycles::default();
 
         // Commands every 50 ms, each from a scan taken 10 ms before.
         for k in 0..4 {

@@ -235,24 +235,13 @@ fn hold(out: &mut VelocityCommand, perception: &TrackedObstacles, status: Comman
 mod tests {
     use super::*;
     use crate::stages::input_driven::InputStage;
+    use ipc_types::ServiceId;
     use ipc_types::Zeroable;
-    use ipc_types::{ServiceId, StageTiming};
     use runtime::clock::{Clock, ManualClock};
     use runtime::cycle::CycleStats;
-    use runtime::stage::{Cx, CycleSink, LoopError, Stage};
+    use runtime::stage::{Cx, KeptCycles, Stage};
 
     const MS: u64 = 1_000_000;
-
-    /// Keeps every cycle's timing message.
-    #[derive(Default)]
-    struct Kept(Vec<StageTiming>);
-
-    impl CycleSink for Kept {
-        fn finished(&mut self, timing: &StageTiming) -> Result<(), LoopError> {
-            self.0.push(*timing);
-            Ok(())
-        }
-    }
 
     /// The controller stage of the default settings on a bus of the test's
     /// own (shared memory in this process, no other process).
@@ -297,7 +286,7 @@ mod tests {
             .unwrap();
         clock.advance(10 * MS);
         let mut stats = CycleStats::new(ServiceId::FuzzyController, 50 * MS);
-        let mut kept = Kept::default();
+        let mut kept = KeptCycles::default();
         stage
             .on_input(&mut Cx::new(&clock, &mut stats, &mut kept))
             .unwrap();
@@ -313,7 +302,7 @@ mod tests {
         let mut stage = controller_stage(&bus, clock.now_ns());
         let mut commands = bus.subscriber::<VelocityCommand>(topic::CMD).unwrap();
         let mut stats = CycleStats::new(ServiceId::FuzzyController, 50 * MS);
-        let mut kept = Kept::default();
+        let mut kept = KeptCycles::default();
         for k in 0..2 {
             let due = stage.next_deadline_ns().unwrap();
             assert_eq!(due, 1_150 * MS + k * 50 * MS);
