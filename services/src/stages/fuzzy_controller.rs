@@ -25,7 +25,7 @@ use ipc_types::{
 };
 use nalgebra::Point2;
 
-use runtime::clock::{monotonic_ns, s_to_ns};
+use runtime::clock::s_to_ns;
 use runtime::ipc::{Bus, TopicSubscriber};
 
 use super::input_driven::{self, InputDriven};
@@ -184,7 +184,7 @@ impl InputDriven for ControllerStage {
         self.history.push(sample);
     }
 
-    fn on_input(&mut self, list: &TrackedObstacles, out: &mut VelocityCommand) -> u64 {
+    fn on_input(&mut self, list: &TrackedObstacles, now_ns: u64, out: &mut VelocityCommand) -> u64 {
         if let Some(route) = self.routes.as_mut().and_then(Routes::newest) {
             self.controller.set_path(route);
             tracing::info!(waypoints = route.len(), "route replaced");
@@ -199,7 +199,7 @@ impl InputDriven for ControllerStage {
             Some(state) => match &mut self.filter {
                 None => self.controller.step(list, &state, out),
                 Some(filter) => {
-                    let request = filter.request(monotonic_ns());
+                    let request = filter.request(now_ns);
                     self.controller.filter_step(list, &state, request, out);
                 }
             },
@@ -246,6 +246,25 @@ mod tests {
     /// The controller stage of the default settings on a bus of the test's
     /// own (shared memory in this process, no other process).
     fn controller_stage(bus: &Bus, now_ns: u64) -> InputStage<ControllerStage> {
+        stage_of(bus, now_ns, None)
+    }
+
+    /// [`controller_stage`] in filter mode, the outside planner's requests
+    /// stale after the default `controller.filter.input_timeout_ms`.
+    fn filter_stage(bus: &Bus, now_ns: u64) -> InputStage<ControllerStage> {
+        let timeout_ns = ServiceConfig::default()
+            .controller
+            .filter
+            .input_timeout_ns();
+        let filter = Filter {
+            requests: None,
+            newest: None,
+            timeout_ns,
+        };
+        stage_of(bus, now_ns, Some(filter))
+    }
+
+    fn stage_of(bus: &Bus, now_ns: u64, filter: Option<Filter>) -> InputStage<ControllerStage> {
         let config = ServiceConfig::default();
         let velocity = config
             .controller
@@ -261,7 +280,7 @@ mod tests {
             history: OdometryHistory::default(),
             odometry_gap_ns: 100 * MS,
             routes: None,
-            filter: None,
+            filter,
         };
         InputStage::new(logic, bus, &config, now_ns).unwrap()
     }
@@ -319,6 +338,83 @@ mod tests {
         }
         assert_eq!(kept.0.len(), 2);
         assert_eq!(kept.0[1].deadline_misses, 2);
+    }
+
+    /// Publishes an outside planner's request that arrived at
+    /// `received_ns`, then an obstacle list (nothing near) of a scan taken
+    /// at `scan_ns` with the robot's odometry at that time, and has the
+    /// filter stage handle the list at the clock's time; the command it
+    /// published.
+    fn filter_command(
+        bus: &Bus,
+        stage: &mut InputStage<ControllerStage>,
+        clock: &ManualClock,
+        received_ns: u64,
+        scan_ns: u64,
+    ) -> VelocityCommand {
+        let mut requests = bus.publisher::<PlannerRequest>(topic::CMD_IN).unwrap();
+        let mut odometry = bus.publisher::<Odometry>(topic::ODOM).unwrap();
+        let mut lists = bus.publisher::<TrackedObstacles>(topic::OBSTACLES).unwrap();
+        let mut commands = bus.subscriber::<VelocityCommand>(topic::CMD).unwrap();
+        requests
+            .publish(|r| {
+                r.received_ns = received_ns;
+                r.v_m_s = 0.2;
+            })
+            .unwrap();
+        odometry.publish(|o| o.stamp_ns = scan_ns).unwrap();
+        lists
+            .publish(|list| {
+                list.scan_period_s = 0.05;
+                list.header.origin_scan_time_ns = scan_ns;
+                list.major.distance_mm = 1000.0;
+            })
+            .unwrap();
+        let mut stats = CycleStats::new(ServiceId::FuzzyController, 50 * MS);
+        let mut kept = KeptCycles::default();
+        stage
+            .on_input(&mut Cx::new(clock, &mut stats, &mut kept))
+            .unwrap();
+        *commands
+            .receive()
+            .unwrap()
+            .expect("a command for the list")
+            .message()
+    }
+
+    // The loop's clock is set far beyond the machine's own, so a stage
+    // reading the machine's clock would take the old request for a fresh
+    // one and these would fail.
+    const FAR_NS: u64 = 1_000_000_000 * 1_000_000_000;
+
+    #[test]
+    fn a_request_older_than_the_filter_timeout_on_the_loops_clock_is_a_stop() {
+        let bus = bus("filter-stale");
+        let clock = ManualClock::at(FAR_NS);
+        let mut stage = filter_stage(&bus, clock.now_ns());
+        let timeout_ns = ServiceConfig::default()
+            .controller
+            .filter
+            .input_timeout_ns();
+        let received_ns = clock.now_ns() - timeout_ns - MS;
+        let command = filter_command(&bus, &mut stage, &clock, received_ns, clock.now_ns());
+        assert_eq!(command.command_status(), CommandStatus::StaleRequest);
+        assert_eq!((command.left_m_s, command.right_m_s), (0.0, 0.0));
+    }
+
+    #[test]
+    fn a_request_within_the_filter_timeout_on_the_loops_clock_is_passed_on() {
+        let bus = bus("filter-fresh");
+        let clock = ManualClock::at(FAR_NS);
+        let mut stage = filter_stage(&bus, clock.now_ns());
+        let timeout_ns = ServiceConfig::default()
+            .controller
+            .filter
+            .input_timeout_ns();
+        let received_ns = clock.now_ns() - timeout_ns + MS;
+        let command = filter_command(&bus, &mut stage, &clock, received_ns, clock.now_ns());
+        assert_eq!(command.command_status(), CommandStatus::Drive);
+        assert!(command.left_m_s > 0.0 && command.right_m_s > 0.0);
     }
 
     fn update(waypoints: &[[f64; 2]]) -> RouteUpdate {

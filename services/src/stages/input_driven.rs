@@ -43,9 +43,10 @@ pub trait InputDriven {
     fn carried_period_s(input: &Self::Input) -> f64;
     /// Takes in an odometry sample received before the next input.
     fn push_odometry(&mut self, sample: &Odometry);
-    /// Writes the output for `input` into `out` (every field but the
-    /// publisher's); returns the beams and tracks truncated to fit messages.
-    fn on_input(&mut self, input: &Self::Input, out: &mut Self::Output) -> u64;
+    /// Writes the output for `input`, handled at `now_ns` (the loop's
+    /// clock, monotonic ns), into `out` (every field but the publisher's);
+    /// returns the beams and tracks truncated to fit messages.
+    fn on_input(&mut self, input: &Self::Input, now_ns: u64, out: &mut Self::Output) -> u64;
     /// Writes the output that says the input is `overdue_ns` late.
     fn on_deadline(&mut self, overdue_ns: u64, out: &mut Self::Output);
     /// Subscribes to the stage's own further inputs on `bus`, which it
@@ -124,9 +125,10 @@ impl<L: InputDriven> Stage for InputStage<L> {
             }
             let mut truncated = 0;
             let logic = &mut self.logic;
+            let now_ns = cx.now_ns();
             let published_ns = self
                 .outputs
-                .publish(|out| truncated = logic.on_input(message, out))?;
+                .publish(|out| truncated = logic.on_input(message, now_ns, out))?;
             cx.stats().output_published(published_ns);
             cx.stats().truncated(truncated);
             cx.stats()

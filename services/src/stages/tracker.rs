@@ -64,7 +64,7 @@ impl InputDriven for TrackerStage {
         self.core.push_odometry(sample);
     }
 
-    fn on_input(&mut self, scan: &LaserScan, out: &mut TrackedObstacles) -> u64 {
+    fn on_input(&mut self, scan: &LaserScan, _now_ns: u64, out: &mut TrackedObstacles) -> u64 {
         self.scan_period_s = scan.scan_period_s;
         self.core.step(scan, out);
         out.scan_period_s = self.scan_period_s;
