@@ -1,5 +1,6 @@
 //! The one shape of every process's loop: a [`Stage`] says what wakes it
-//! (an input's event, a fixed-rate tick, a deadline, a device's bytes) and
+//! (an input's event, or a few inputs', a fixed-rate tick, a deadline, a
+//! device's bytes) and
 //! what it does on each; [`StageLoop::run`] owns the rest: the epoll
 //! [`Waiter`], the [`Ticker`], the one [`Deadline`] timer (armed where the
 //! stage asks, as an iceoryx2 listener with a deadline is, so a stage never
@@ -9,8 +10,8 @@
 //!
 //! The lifecycle follows a robotics task's: the stage is built and checks
 //! its settings before the loop (`new`), then the loop calls
-//! [`Stage::on_input`], [`Stage::on_tick`], [`Stage::on_deadline`],
-//! [`Stage::on_device`] as the wake-ups come, and [`Stage::stop`] once on
+//! [`Stage::on_input`], [`Stage::on_further_input`], [`Stage::on_tick`],
+//! [`Stage::on_deadline`], [`Stage::on_device`] as the wake-ups come, and [`Stage::stop`] once on
 //! the way out. A cycle is opened by the loop at every wake-up, timed from
 //! the wake's own deadline (the tick's, the deadline's); an input handler
 //! re-opens it at each message's publish time ([`Cx::begin`]), and a cycle
@@ -60,6 +61,10 @@ const TICK: u64 = 2;
 const DEADLINE: u64 = 3;
 /// Token of the stage's device descriptor.
 const DEVICE: u64 = 4;
+/// Token of the stage's first further input; the others follow it.
+const FURTHER_INPUT: u64 = 8;
+/// Most further inputs a stage may be woken by ([`Stage::further_input`]).
+pub const MAX_FURTHER_INPUTS: usize = 4;
 
 /// Why the loop could not wait or hand a cycle on.
 #[derive(Debug, thiserror::Error)]
@@ -203,8 +208,17 @@ pub trait Stage {
     type Error: From<LoopError>;
 
     /// The listener of the input whose messages wake it, if any (other
-    /// inputs are read when it wakes).
+    /// inputs are read when it wakes, or wake it too: [`Stage::further_input`]).
     fn input(&self) -> Option<&Listener<ipc::Service>> {
+        None
+    }
+
+    /// The listener of a further input that wakes it on its own, `index`
+    /// from 0 below [`MAX_FURTHER_INPUTS`], `None` past the last: for a
+    /// stage that must answer two topics as their messages come (the
+    /// bridge's obstacle lists and commands). Asked once, at start.
+    fn further_input(&self, index: usize) -> Option<&Listener<ipc::Service>> {
+        let _ = index;
         None
     }
 
@@ -228,6 +242,12 @@ pub trait Stage {
     /// Its input's event came: read the messages, one cycle each.
     fn on_input(&mut self, cx: &mut Cx<'_>) -> Result<(), Self::Error> {
         let _ = cx;
+        Ok(())
+    }
+
+    /// The event of its further input `index` came: read its messages.
+    fn on_further_input(&mut self, index: usize, cx: &mut Cx<'_>) -> Result<(), Self::Error> {
+        let _ = (index, cx);
         Ok(())
     }
 
@@ -301,6 +321,14 @@ impl StageLoop {
                 .watch(listener, INPUT)
                 .map_err(LoopError::from)?;
         }
+        for index in 0..MAX_FURTHER_INPUTS {
+            let Some(listener) = stage.further_input(index) else {
+                break;
+            };
+            self.waiter
+                .watch(listener, FURTHER_INPUT + index as u64)
+                .map_err(LoopError::from)?;
+        }
         if let Some(ticker) = &ticker {
             self.waiter.watch(ticker, TICK).map_err(LoopError::from)?;
         }
@@ -348,6 +376,13 @@ impl StageLoop {
                     let now_ns = cx.now_ns();
                     cx.begin(now_ns);
                     stage.on_device(&mut cx)?;
+                }
+                Wake::Ready(token)
+                    if (FURTHER_INPUT..FURTHER_INPUT + MAX_FURTHER_INPUTS as u64)
+                        .contains(&token) =>
+                {
+                    delay(self.injected_delay);
+                    stage.on_further_input((token - FURTHER_INPUT) as usize, &mut cx)?;
                 }
                 Wake::Ready(_) => continue,
             }

@@ -12,12 +12,15 @@
 //! | `bridge.path_topic` (`/dodger/path`) | `nav_msgs/Path` | in | same (reliable writers, as Nav2 and RViz are) |
 //! | `bridge.goal_topic` (`/goal_pose`) | `geometry_msgs/PoseStamped` | in | same |
 //!
-//! It is a plain loop on the set's waiter (the obstacle and command
-//! listeners, the ROS readers' descriptor, a tick that drains the timing
-//! topic), not a stage: it publishes no timing of its own, takes no
-//! real-time settings and allocates freely (ROS messages hold strings and
-//! vectors); the stages never wait for it. What it converts is in
-//! [`convert`], pure functions; this module only moves messages.
+//! It is a [`Stage`] on the runtime's [`StageLoop`] like every process:
+//! woken by each obstacle list (its input) and each command (a further
+//! input), by the ROS readers' descriptor (its device) and by a 10 Hz tick
+//! that drains the timing topic; its ports are declared once ([`ports`]).
+//! Unlike the stages on the real-time path it hands no cycle on (its loop's
+//! sink keeps nothing, as the monitor's does), takes no real-time settings
+//! and allocates freely (ROS messages hold strings and vectors); the stages
+//! never wait for it. What it converts is in [`convert`], pure functions;
+//! this module only moves messages.
 
 pub mod convert;
 
@@ -31,19 +34,21 @@ use ros2_link::msgs::visualization::MarkerArray;
 use ros2_link::node::{LinkError, RosNode, domain_id_from_env};
 use ros2_link::qos;
 use ros2_link::readiness::Readiness;
-use runtime::clock::monotonic_ns;
-use runtime::ipc::{Bus, TopicPublisher};
-use runtime::ticker::Ticker;
-use runtime::waiter::{Waiter, Wake};
+use runtime::clock::{MonotonicClock, monotonic_ns};
+use runtime::cycle::CycleStats;
+use runtime::ipc::{Bus, TopicPublisher, TopicSubscriber};
+use runtime::stage::{Cx, NoSink, Stage, StageLoop, Tick};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::ipc;
+use std::os::fd::BorrowedFd;
 
 use crate::config::ServiceConfig;
 use crate::config::bridge::BridgeConfig;
-use crate::stage::StageError;
+use crate::stage::{Ports, StageError};
 
-const OBSTACLES: u64 = 1;
-const COMMANDS: u64 = 2;
-const ROS: u64 = 3;
-const TICK: u64 = 4;
+/// The further input of the commands ([`Stage::further_input`]).
+const COMMANDS: usize = 0;
 /// The timing topic is drained this often, ns (its queue holds 256).
 const DRAIN_PERIOD_NS: u64 = 100_000_000;
 /// Most samples taken from one ROS reader per wake-up.
@@ -108,86 +113,174 @@ struct Counts {
     dropped_writes: u64,
 }
 
+/// The bridge's topics on the bus: obstacle lists, commands and timing
+/// in, routes out (ROS topics are not the bus's).
+pub fn ports() -> Ports {
+    Ports {
+        subscribes: vec![topic::OBSTACLES, topic::CMD, topic::TIMING],
+        publishes: vec![topic::ROUTE],
+    }
+}
+
+/// The bridge's ports on the bus.
+pub(crate) struct BusSide {
+    obstacles: TopicSubscriber<TrackedObstacles>,
+    commands: TopicSubscriber<VelocityCommand>,
+    timing: TopicSubscriber<StageTiming>,
+    routes: TopicPublisher<RouteUpdate>,
+}
+
+impl BusSide {
+    /// Opens on `bus` the ports [`ports`] declares.
+    pub(crate) fn open(bus: &Bus) -> Result<Self, StageError> {
+        Ok(Self {
+            obstacles: bus.subscriber(topic::OBSTACLES)?,
+            commands: bus.subscriber(topic::CMD)?,
+            timing: bus.subscriber(topic::TIMING)?,
+            routes: bus.publisher(topic::ROUTE)?,
+        })
+    }
+}
+
+/// The bridge process's stage: the set's messages out to ROS, routes in.
+pub struct BridgeStage {
+    config: BridgeConfig,
+    hardware_id: String,
+    bus: BusSide,
+    ros: RosSide,
+    collector: monitor::Collector,
+    ticks_per_report: u64,
+    ticks: u64,
+    route: Box<RouteUpdate>,
+    counts: Counts,
+}
+
+impl BridgeStage {
+    /// Opens the bridge's ports on `bus` and its ROS node under `config`.
+    pub fn new(config: &ServiceConfig, bus: &Bus) -> Result<Self, StageError> {
+        let bridge = &config.bridge;
+        let bus = BusSide::open(bus)?;
+        let ros = RosSide::new(bridge)?;
+        tracing::info!(
+            domain = ros.node.domain_id(),
+            markers = %bridge.markers_topic,
+            goals = %bridge.goal_topic,
+            path = %bridge.path_topic,
+            "ROS 2 bridge up"
+        );
+        Ok(Self {
+            config: bridge.clone(),
+            hardware_id: format!("dodger/{}", config.prefix),
+            bus,
+            ros,
+            collector: monitor::Collector::default(),
+            ticks_per_report: ((bridge.diagnostics_period_ms * 1e6) as u64 / DRAIN_PERIOD_NS)
+                .max(1),
+            ticks: 0,
+            route: Box::new(RouteUpdate::zeroed()),
+            counts: Counts::default(),
+        })
+    }
+
+    /// Takes the paths and goals received and publishes each usable one
+    /// as the route.
+    fn take_routes(&mut self) -> Result<(), StageError> {
+        take_routes(
+            &mut self.ros,
+            &self.config,
+            &mut self.route,
+            &mut self.bus.routes,
+            &mut self.counts,
+        )
+    }
+}
+
+impl Stage for BridgeStage {
+    type Error = StageError;
+
+    fn input(&self) -> Option<&Listener<ipc::Service>> {
+        Some(self.bus.obstacles.listener())
+    }
+
+    fn further_input(&self, index: usize) -> Option<&Listener<ipc::Service>> {
+        (index == COMMANDS).then(|| self.bus.commands.listener())
+    }
+
+    fn tick_period_ns(&self) -> Option<u64> {
+        Some(DRAIN_PERIOD_NS)
+    }
+
+    fn device(&self) -> Option<BorrowedFd<'_>> {
+        Some(self.ros.readiness.fd())
+    }
+
+    fn on_input(&mut self, _cx: &mut Cx<'_>) -> Result<(), StageError> {
+        self.bus.obstacles.clear_events();
+        if let Some(list) = self.bus.obstacles.latest()? {
+            let list = list.message();
+            let stamp = stamp_of(list.header.origin_scan_time_ns);
+            let markers = convert::track_markers(list, &self.config.frame_id, stamp);
+            count_write(self.ros.markers.publish(markers).is_ok(), &mut self.counts);
+            self.counts.marker_arrays += 1;
+        }
+        Ok(())
+    }
+
+    fn on_further_input(&mut self, index: usize, _cx: &mut Cx<'_>) -> Result<(), StageError> {
+        if index != COMMANDS {
+            return Ok(());
+        }
+        self.bus.commands.clear_events();
+        while let Some(command) = self.bus.commands.receive()? {
+            let decision = convert::speed_decision(command.message());
+            let data = serde_json::to_string(&decision).unwrap_or_default();
+            count_write(
+                self.ros.decisions.publish(StringMessage { data }).is_ok(),
+                &mut self.counts,
+            );
+            self.counts.decisions += 1;
+        }
+        Ok(())
+    }
+
+    fn on_device(&mut self, _cx: &mut Cx<'_>) -> Result<(), StageError> {
+        self.ros.readiness.clear().map_err(LinkError::from)?;
+        self.take_routes()
+    }
+
+    fn on_tick(&mut self, _tick: Tick, _cx: &mut Cx<'_>) -> Result<(), StageError> {
+        let second = self.collector.second();
+        while let Some(t) = self.bus.timing.receive()? {
+            self.collector.record(t.message(), second);
+        }
+        self.ticks += 1;
+        if self.ticks.is_multiple_of(self.ticks_per_report) {
+            let report = self.collector.report();
+            let array = convert::diagnostics(&report, stamp_of(monotonic_ns()), &self.hardware_id);
+            count_write(
+                self.ros.diagnostics.publish(array).is_ok(),
+                &mut self.counts,
+            );
+            self.counts.diagnostics += 1;
+        }
+        // A backstop for a readiness edge missed.
+        self.take_routes()
+    }
+
+    fn stop(&mut self, _cx: &mut Cx<'_>) -> Result<(), StageError> {
+        tracing::info!(counts = ?self.counts, "bridge stopping");
+        Ok(())
+    }
+}
+
 /// Runs the bridge until SIGINT or SIGTERM.
 pub fn run(config: &ServiceConfig) -> Result<(), StageError> {
-    let bridge = &config.bridge;
     let bus = Bus::open(&config.prefix, "bridge")?;
-    let mut obstacles = bus.subscriber::<TrackedObstacles>(topic::OBSTACLES)?;
-    let mut commands = bus.subscriber::<VelocityCommand>(topic::CMD)?;
-    let mut timing = bus.subscriber::<StageTiming>(topic::TIMING)?;
-    let mut routes: TopicPublisher<RouteUpdate> = bus.publisher(topic::ROUTE)?;
-    let mut ros = RosSide::new(bridge)?;
-    tracing::info!(
-        domain = ros.node.domain_id(),
-        markers = %bridge.markers_topic,
-        goals = %bridge.goal_topic,
-        path = %bridge.path_topic,
-        "ROS 2 bridge up"
-    );
-    let mut waiter = Waiter::new()?;
-    let mut ticker = Ticker::new(DRAIN_PERIOD_NS)?;
-    waiter.watch(obstacles.listener(), OBSTACLES)?;
-    waiter.watch(commands.listener(), COMMANDS)?;
-    waiter.watch_fd(ros.readiness.fd(), ROS)?;
-    waiter.watch(&ticker, TICK)?;
-
-    let mut collector = monitor::Collector::default();
-    let ticks_per_report = ((bridge.diagnostics_period_ms * 1e6) as u64 / DRAIN_PERIOD_NS).max(1);
-    let hardware_id = format!("dodger/{}", config.prefix);
-    let mut route = Box::new(RouteUpdate::zeroed());
-    let mut counts = Counts::default();
-    let mut ticks = 0u64;
-    loop {
-        match waiter.wait()? {
-            Wake::Terminate => break,
-            Wake::Ready(OBSTACLES) => {
-                obstacles.clear_events();
-                if let Some(list) = obstacles.latest()? {
-                    let list = list.message();
-                    let stamp = stamp_of(list.header.origin_scan_time_ns);
-                    let markers = convert::track_markers(list, &bridge.frame_id, stamp);
-                    count_write(ros.markers.publish(markers).is_ok(), &mut counts);
-                    counts.marker_arrays += 1;
-                }
-            }
-            Wake::Ready(COMMANDS) => {
-                commands.clear_events();
-                while let Some(command) = commands.receive()? {
-                    let decision = convert::speed_decision(command.message());
-                    let data = serde_json::to_string(&decision).unwrap_or_default();
-                    count_write(
-                        ros.decisions.publish(StringMessage { data }).is_ok(),
-                        &mut counts,
-                    );
-                    counts.decisions += 1;
-                }
-            }
-            Wake::Ready(ROS) => {
-                ros.readiness.clear().map_err(LinkError::from)?;
-                take_routes(&mut ros, bridge, &mut route, &mut routes, &mut counts)?;
-            }
-            Wake::Ready(TICK) => {
-                let _ = ticker.take();
-                let second = collector.second();
-                while let Some(t) = timing.receive()? {
-                    collector.record(t.message(), second);
-                }
-                ticks += 1;
-                if ticks.is_multiple_of(ticks_per_report) {
-                    let report = collector.report();
-                    let array =
-                        convert::diagnostics(&report, stamp_of(monotonic_ns()), &hardware_id);
-                    count_write(ros.diagnostics.publish(array).is_ok(), &mut counts);
-                    counts.diagnostics += 1;
-                }
-                // A backstop for a readiness edge missed.
-                take_routes(&mut ros, bridge, &mut route, &mut routes, &mut counts)?;
-            }
-            Wake::Ready(_) => {}
-        }
-    }
-    tracing::info!(?counts, "bridge stopping");
-    Ok(())
+    let mut stage = BridgeStage::new(config, &bus)?;
+    // The bridge, a companion like the monitor, hands no cycle on (no
+    // sink), so the id its counters carry is never seen.
+    let stats = CycleStats::new(ipc_types::ServiceId::Monitor, DRAIN_PERIOD_NS);
+    StageLoop::new(stats, None)?.run(&mut stage, &MonotonicClock, &mut NoSink)
 }
 
 fn count_write(sent: bool, counts: &mut Counts) {

@@ -84,7 +84,7 @@ impl ServiceConfig {
         }
         if self.bridge.enabled {
             // The bridge, a companion process like the monitor.
-            topics.push(topic::ROUTE);
+            topics.extend(crate::bridge::ports().publishes);
         }
         topics
     }

@@ -170,5 +170,9 @@ mod tests {
         let b = bus("lidar");
         let _lidar = lidar::LidarStage::new(&config, &b).unwrap();
         assert_eq!(opened(&b), declared(ports(Service::Lidar, &config)));
+        // The bridge's bus side (its ROS side is no port of the bus).
+        let b = bus("bridge");
+        let _bridge = crate::bridge::BusSide::open(&b).unwrap();
+        assert_eq!(opened(&b), declared(crate::bridge::ports()));
     }
 }
