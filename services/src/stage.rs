@@ -18,15 +18,10 @@ use crate::config::{Service, ServiceConfig};
 /// Why a stage stopped with an error.
 #[derive(Debug, thiserror::Error)]
 pub enum StageError {
-    /// Shared memory could not be set up or used.
+    /// The runtime failed: shared memory, the waiter or a timer, in the
+    /// loop or while the stage set itself up.
     #[error(transparent)]
-    Bus(#[from] BusError),
-    /// The waiter failed.
-    #[error(transparent)]
-    Waiter(#[from] WaiterError),
-    /// A timer failed.
-    #[error(transparent)]
-    Ticker(#[from] TickerError),
+    Runtime(#[from] LoopError),
     /// The configuration of a part (scenario, rule base) is invalid.
     #[error(transparent)]
     Config(#[from] controller::config::ConfigError),
@@ -44,15 +39,19 @@ pub enum StageError {
     Ros2(#[from] ros2_link::node::LinkError),
 }
 
-impl From<LoopError> for StageError {
-    fn from(error: LoopError) -> Self {
-        match error {
-            LoopError::Waiter(e) => Self::Waiter(e),
-            LoopError::Ticker(e) => Self::Ticker(e),
-            LoopError::Bus(e) => Self::Bus(e),
+/// The runtime's own errors, met outside the loop too (a stage opening its
+/// ports or timers), are the loop's ([`LoopError`] holds each).
+macro_rules! runtime_error {
+    ($($error:ty),*) => {$(
+        impl From<$error> for StageError {
+            fn from(error: $error) -> Self {
+                Self::Runtime(LoopError::from(error))
+            }
         }
-    }
+    )*};
 }
+
+runtime_error!(BusError, WaiterError, TickerError);
 
 /// The topics a stage subscribes to and publishes under one configuration
 /// (its driver's or backend's included): declared once, by the stage's

@@ -7,26 +7,23 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use services::config::{RplidarScanMode, ScipCommand};
+use services::drivers::ProbedScans;
 use services::drivers::hokuyo::{self, Transport};
 
-/// Prints the lines the two probe reports share (their fields have the
-/// same names, the types are the drivers'): the scan's beams and rate, one
-/// revolution's returns, the checksum errors, and how long the probe took.
-macro_rules! print_scan_lines {
-    ($report:expr, $started:expr) => {{
-        let report = &$report;
-        let range = |r: Option<f32>| r.map_or("-".to_string(), |r| format!("{r:.3} m"));
-        println!("beams           {}", report.beams);
-        println!("rate            {:.2} Hz", report.rate_hz);
-        println!(
-            "one scan        {} valid beams, min {}, max {}",
-            report.valid_beams,
-            range(report.min_range_m),
-            range(report.max_range_m)
-        );
-        println!("checksum errors {}", report.checksum_errors);
-        println!("probed in       {:.2} s", $started.elapsed().as_secs_f64());
-    }};
+/// Prints what every lidar's probe measured of its scans, and how long the
+/// probe took since `started`.
+fn print_scan_lines(scans: &ProbedScans, started: std::time::Instant) {
+    let range = |r: Option<f32>| r.map_or("-".to_string(), |r| format!("{r:.3} m"));
+    println!("beams           {}", scans.beams);
+    println!("rate            {:.2} Hz", scans.rate_hz);
+    println!(
+        "one scan        {} valid beams, min {}, max {}",
+        scans.valid_beams,
+        range(scans.min_range_m),
+        range(scans.max_range_m)
+    );
+    println!("checksum errors {}", scans.checksum_errors);
+    println!("probed in       {:.2} s", started.elapsed().as_secs_f64());
 }
 
 /// The drivers `--driver` names.
@@ -110,7 +107,7 @@ pub fn probe(args: &ProbeArgs) -> Result<()> {
         "scan            {} ({} samples a revolution)",
         report.scan_format, report.samples
     );
-    print_scan_lines!(report, started);
+    print_scan_lines(&report.scans, started);
     Ok(())
 }
 
@@ -142,8 +139,8 @@ fn probe_hokuyo(args: &ProbeArgs) -> Result<()> {
     println!("status          {} (laser {})", report.status, report.laser);
     println!(
         "scan            {} ({} beams over {:.1} degrees, motor {} rpm)",
-        report.scan_command, report.beams, report.fov_deg, report.motor_rpm
+        report.scan_command, report.scans.beams, report.fov_deg, report.motor_rpm
     );
-    print_scan_lines!(report, started);
+    print_scan_lines(&report.scans, started);
     Ok(())
 }

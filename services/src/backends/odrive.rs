@@ -22,7 +22,7 @@
 //! (`WATCHDOG_TIMER_EXPIRED`, `OVER_TEMP`, ...). A hung-up device, or
 //! [`FAILURES_TO_LOSE`] failed cycles in a row (no reply, checksum errors,
 //! malformed replies), is a lost link too: it is closed, logged by name,
-//! reported as [`WheelBackend::fault`], and reopened with bounded backoff
+//! reported as [`crate::stages::actuator::WheelBackend::fault`], and reopened with bounded backoff
 //! ([`super::reconnect`]); meanwhile the board's watchdog, no longer fed,
 //! stops the motors even if this whole computer hangs. When the backend is
 //! dropped (the actuator stops), both axes are set idle and their watchdogs
@@ -42,11 +42,10 @@ use wheel_backends::odrive::{
 use wheel_backends::serial::{SerialPort, monotonic_ns};
 
 pub use super::reconnect::FAILURES_TO_LOSE;
-use super::reconnect::LinkHealth;
+use super::reconnect::{BoardBackend, LinkHealth};
 use super::roboclaw::WheelMap;
 use crate::config::ActuatorConfig;
 use crate::stage::StageError;
-use crate::stages::actuator::WheelBackend;
 
 /// Longest wait at connect for both axes to enter closed-loop control, ns.
 pub const ARM_TIMEOUT_NS: u64 = 1_000_000_000;
@@ -290,8 +289,8 @@ impl OdriveBackend {
     }
 }
 
-impl WheelBackend for OdriveBackend {
-    fn apply(&mut self, left_m_s: f64, right_m_s: f64, now_ns: u64) -> Result<(), StageError> {
+impl BoardBackend for OdriveBackend {
+    fn drive(&mut self, left_m_s: f64, right_m_s: f64, now_ns: u64) -> Result<(), StageError> {
         if self.link.is_none() {
             if !self.health.connect_due(now_ns) {
                 return Ok(());
@@ -335,17 +334,12 @@ impl WheelBackend for OdriveBackend {
         Ok(())
     }
 
-    fn measured(&mut self, each: &mut dyn FnMut(f64, f64, u64)) -> Result<(), StageError> {
-        self.health.take_measurement(each);
-        Ok(())
+    fn health(&self) -> &LinkHealth {
+        &self.health
     }
 
-    fn has_odometry(&self) -> bool {
-        true
-    }
-
-    fn fault(&self) -> Option<&'static str> {
-        self.health.fault()
+    fn health_mut(&mut self) -> &mut LinkHealth {
+        &mut self.health
     }
 }
 

@@ -1,11 +1,15 @@
 //! A wheel backend's link to its board, the same for every board: when a
 //! lost link is tried again (bounded exponential backoff), how many failed
 //! cycles in a row lose it, the fault reported meanwhile, and the odometry
-//! sample waiting for the actuator.
+//! sample waiting for the actuator; and [`BoardBackend`], a board's backend
+//! whose link health answers the actuator for it.
 
 use std::path::Path;
 
 use wheel_backends::serial::{LinkError, ReplyName};
+
+use crate::stage::StageError;
+use crate::stages::actuator::WheelBackend;
 
 /// Failed cycles in a row that make a lost link.
 pub const FAILURES_TO_LOSE: u32 = 3;
@@ -58,6 +62,39 @@ impl Backoff {
     /// The link is up: the next loss starts from the shortest wait.
     pub fn connected(&mut self) {
         self.delay_ns = BACKOFF_MIN_NS;
+    }
+}
+
+/// The backend of a motor controller on a link kept by a [`LinkHealth`]:
+/// it only drives the board; the rest of what the actuator asks of a
+/// [`WheelBackend`] (the encoders' samples, the fault) its link health
+/// answers, the same for every board.
+pub trait BoardBackend {
+    /// Sends wheel speeds, m/s, at `now_ns`, connecting first when a
+    /// connect is due ([`WheelBackend::apply`]).
+    fn drive(&mut self, left_m_s: f64, right_m_s: f64, now_ns: u64) -> Result<(), StageError>;
+    /// The link's state.
+    fn health(&self) -> &LinkHealth;
+    /// The link's state, to take its measurement.
+    fn health_mut(&mut self) -> &mut LinkHealth;
+}
+
+impl<B: BoardBackend> WheelBackend for B {
+    fn apply(&mut self, left_m_s: f64, right_m_s: f64, now_ns: u64) -> Result<(), StageError> {
+        self.drive(left_m_s, right_m_s, now_ns)
+    }
+
+    fn measured(&mut self, each: &mut dyn FnMut(f64, f64, u64)) -> Result<(), StageError> {
+        self.health_mut().take_measurement(each);
+        Ok(())
+    }
+
+    fn has_odometry(&self) -> bool {
+        true
+    }
+
+    fn fault(&self) -> Option<&'static str> {
+        self.health().fault()
     }
 }
 

@@ -12,7 +12,7 @@
 //!
 //! A hung-up device, or [`FAILURES_TO_LOSE`] failed cycles in a row (no
 //! reply, CRC errors, no acknowledgement), is a lost link: it is closed,
-//! logged by name, reported as [`WheelBackend::fault`], and reopened with
+//! logged by name, reported as [`crate::stages::actuator::WheelBackend::fault`], and reopened with
 //! bounded backoff ([`super::reconnect`]). Every exchange waits at most
 //! `actuator.reply_timeout_ms`, so a dead board costs the loop a bounded
 //! time, and nothing is allocated per cycle.
@@ -24,10 +24,9 @@ use wheel_backends::roboclaw::link::{LinkError, RoboClawLink, Version};
 use wheel_backends::serial::SerialPort;
 
 pub use super::reconnect::FAILURES_TO_LOSE;
-use super::reconnect::LinkHealth;
+use super::reconnect::{BoardBackend, LinkHealth};
 use crate::config::ActuatorConfig;
 use crate::stage::StageError;
-use crate::stages::actuator::WheelBackend;
 
 /// How the robot's wheels map onto the board's two channels.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -190,8 +189,8 @@ impl RoboClawBackend {
     }
 }
 
-impl WheelBackend for RoboClawBackend {
-    fn apply(&mut self, left_m_s: f64, right_m_s: f64, now_ns: u64) -> Result<(), StageError> {
+impl BoardBackend for RoboClawBackend {
+    fn drive(&mut self, left_m_s: f64, right_m_s: f64, now_ns: u64) -> Result<(), StageError> {
         if self.link.is_none() {
             if !self.health.connect_due(now_ns) {
                 return Ok(());
@@ -223,17 +222,12 @@ impl WheelBackend for RoboClawBackend {
         Ok(())
     }
 
-    fn measured(&mut self, each: &mut dyn FnMut(f64, f64, u64)) -> Result<(), StageError> {
-        self.health.take_measurement(each);
-        Ok(())
+    fn health(&self) -> &LinkHealth {
+        &self.health
     }
 
-    fn has_odometry(&self) -> bool {
-        true
-    }
-
-    fn fault(&self) -> Option<&'static str> {
-        self.health.fault()
+    fn health_mut(&mut self) -> &mut LinkHealth {
+        &mut self.health
     }
 }
 

@@ -44,7 +44,7 @@ use lidar_drivers::hokuyo::{
 
 use super::link::{Link, LinkError};
 use super::session::{Arrived, DeviceSession, Sensor, SessionDevice, SessionDriver};
-use super::{ScanMeta, TickOutcome, mount_f32};
+use super::{ProbedScans, ScanMeta, TickOutcome, mount_f32};
 use crate::config::{LidarConfig, ScipCommand};
 use crate::stage::StageError;
 use runtime::clock::monotonic_ns;
@@ -589,22 +589,15 @@ pub struct HokuyoProbeReport {
     pub laser: String,
     /// The scan command streaming.
     pub scan_command: String,
-    /// Beams of the published scan.
-    pub beams: usize,
     /// Field of view, degrees.
     pub fov_deg: f64,
     /// PP's SCAN, rpm.
     pub motor_rpm: u32,
-    /// Scans per second, from the sensor's time stamps of five frames.
-    pub rate_hz: f64,
-    /// Beams of the scan with a distance within DMIN..DMAX.
-    pub valid_beams: usize,
-    /// Nearest distance, m.
-    pub min_range_m: Option<f32>,
-    /// Farthest distance, m.
-    pub max_range_m: Option<f32>,
-    /// Lines with a wrong check character while reading it.
-    pub checksum_errors: u64,
+    /// The frames read: the rate from the sensor's time stamps of five, a
+    /// distance valid within DMIN..DMAX, checksum errors the lines with a
+    /// wrong check character.
+    #[serde(flatten)]
+    pub scans: ProbedScans,
 }
 
 /// Frames the probe reads (the rate is measured over them).
@@ -622,8 +615,8 @@ pub fn probe(
     let p = device.report.parameters.clone();
     let mut buf = [0u8; 8192];
     let mut stamps: Vec<u32> = Vec::new();
-    let mut summary = None;
-    while summary.is_none() || stamps.len() < PROBE_FRAMES {
+    let mut valid: Option<Vec<f32>> = None;
+    while valid.is_none() || stamps.len() < PROBE_FRAMES {
         let n = device
             .link
             .read_within(&mut buf, deadline, "five frames of scan data", timeout_ms)
@@ -635,17 +628,14 @@ pub fn probe(
         device.decoder.push(&buf[..n], |event| match event {
             StreamEvent::Scan(frame) => {
                 stamps.push(frame.timestamp_ms);
-                let valid: Vec<f32> = frame
-                    .ranges_mm
-                    .iter()
-                    .filter(|&&mm| mm >= p.range_min_mm && mm <= p.range_max_mm)
-                    .map(|&mm| mm as f32 / 1000.0)
-                    .collect();
-                summary = Some((
-                    valid.len(),
-                    valid.iter().copied().reduce(f32::min),
-                    valid.iter().copied().reduce(f32::max),
-                ));
+                valid = Some(
+                    frame
+                        .ranges_mm
+                        .iter()
+                        .filter(|&&mm| mm >= p.range_min_mm && mm <= p.range_max_mm)
+                        .map(|&mm| mm as f32 / 1000.0)
+                        .collect(),
+                );
             }
             StreamEvent::Status { status, .. } => refused = Some(status),
         });
@@ -658,7 +648,7 @@ pub fn probe(
             });
         }
     }
-    let (valid_beams, min_range_m, max_range_m) = summary.unwrap_or_default();
+    let valid = valid.unwrap_or_default();
     let span_ms = stamps[stamps.len() - 1].wrapping_sub(stamps[0]) & 0xFF_FFFF;
     let period_ms = f64::from(span_ms) / (stamps.len() - 1) as f64;
     let checksum_errors = device.decoder_stats().checksum_errors;
@@ -675,17 +665,8 @@ pub fn probe(
         status: r.status(),
         laser: r.state.get("LASR").unwrap_or("-").to_string(),
         scan_command: String::from_utf8_lossy(command.letters()).into_owned(),
-        beams: r.request.steps(),
         fov_deg: r.increment_rad().to_degrees() * r.request.steps().saturating_sub(1) as f64,
         motor_rpm: r.parameters.motor_rpm,
-        rate_hz: if period_ms > 0.0 {
-            1000.0 / period_ms
-        } else {
-            0.0
-        },
-        valid_beams,
-        min_range_m,
-        max_range_m,
-        checksum_errors,
+        scans: ProbedScans::new(r.request.steps(), period_ms * 1e-3, &valid, checksum_errors),
     })
 }

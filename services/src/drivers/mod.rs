@@ -115,3 +115,38 @@ pub trait LidarDriver {
         Ok(TickOutcome::default())
     }
 }
+
+/// What a probe of a lidar (`dodger lidar probe`) measured of the scans it
+/// read, the same for every sensor; each sensor's report adds what its
+/// protocol tells beside it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ProbedScans {
+    /// Beams of the published scan.
+    pub beams: usize,
+    /// Scans per second, measured over the scans read (0 when the time
+    /// between them was none).
+    pub rate_hz: f64,
+    /// Beams of the scan summarised with a valid distance.
+    pub valid_beams: usize,
+    /// Nearest valid distance, m.
+    pub min_range_m: Option<f32>,
+    /// Farthest valid distance, m.
+    pub max_range_m: Option<f32>,
+    /// Checksum errors while reading them.
+    pub checksum_errors: u64,
+}
+
+impl ProbedScans {
+    /// Scans of `beams` beams, one every `period_s`, the one summarised
+    /// with the valid distances `valid_ranges_m`.
+    pub fn new(beams: usize, period_s: f64, valid_ranges_m: &[f32], checksum_errors: u64) -> Self {
+        Self {
+            beams,
+            rate_hz: if period_s > 0.0 { 1.0 / period_s } else { 0.0 },
+            valid_beams: valid_ranges_m.len(),
+            min_range_m: valid_ranges_m.iter().copied().reduce(f32::min),
+            max_range_m: valid_ranges_m.iter().copied().reduce(f32::max),
+            checksum_errors,
+        }
+    }
+}

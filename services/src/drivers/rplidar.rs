@@ -34,7 +34,7 @@ use lidar_drivers::rplidar::{
 
 use super::link::{Link, LinkError};
 use super::session::{Arrived, DeviceSession, Sensor, SessionDevice, SessionDriver};
-use super::{ScanMeta, TickOutcome, mount_f32};
+use super::{ProbedScans, ScanMeta, TickOutcome, mount_f32};
 use crate::config::{LidarConfig, RplidarScanMode};
 use crate::stage::StageError;
 use runtime::clock::monotonic_ns;
@@ -540,20 +540,12 @@ pub struct ProbeReport {
     pub health: String,
     /// The scan format running.
     pub scan_format: String,
-    /// Beams of the published scan.
-    pub beams: usize,
     /// Samples in the revolution summarised.
     pub samples: u32,
-    /// Revolutions per second, measured over one revolution.
-    pub rate_hz: f64,
-    /// Beams of the revolution with a return.
-    pub valid_beams: usize,
-    /// Nearest return, m.
-    pub min_range_m: Option<f32>,
-    /// Farthest return, m.
-    pub max_range_m: Option<f32>,
-    /// Checksum errors while reading it.
-    pub checksum_errors: u64,
+    /// The revolutions read: the rate measured over one, a beam valid with
+    /// a return.
+    #[serde(flatten)]
+    pub scans: ProbedScans,
 }
 
 /// Connects to the RPLIDAR on `port`, reads two whole revolutions and
@@ -592,16 +584,11 @@ pub fn probe(
             let (ranges, samples) = grid.take_finished().unwrap_or((&[], 0));
             if boundaries.len() >= 2 {
                 let valid: Vec<f32> = ranges.iter().copied().filter(|r| r.is_finite()).collect();
-                summary = Some((
-                    samples,
-                    valid.len(),
-                    valid.iter().copied().reduce(f32::min),
-                    valid.iter().copied().reduce(f32::max),
-                ));
+                summary = Some((samples, valid));
             }
         }
     }
-    let (samples, valid_beams, min_range_m, max_range_m) = summary.unwrap_or_default();
+    let (samples, valid) = summary.unwrap_or_default();
     let period_ns =
         boundaries[boundaries.len() - 1].saturating_sub(boundaries[boundaries.len() - 2]);
     let report = *device.report();
@@ -619,16 +606,7 @@ pub fn probe(
         serial_number: report.info.serial_hex(),
         health: report.health.to_string(),
         scan_format: format!("{:?}", report.format).to_lowercase(),
-        beams: BEAMS,
         samples,
-        rate_hz: if period_ns > 0 {
-            1e9 / period_ns as f64
-        } else {
-            0.0
-        },
-        valid_beams,
-        min_range_m,
-        max_range_m,
-        checksum_errors,
+        scans: ProbedScans::new(BEAMS, period_ns as f64 * 1e-9, &valid, checksum_errors),
     })
 }

@@ -382,37 +382,33 @@ mod tests {
             .message()
     }
 
-    // The loop's clock is set far beyond the machine's own, so a stage
-    // reading the machine's clock would take the old request for a fresh
-    // one and these would fail.
-    const FAR_NS: u64 = 1_000_000_000 * 1_000_000_000;
-
-    #[test]
-    fn a_request_older_than_the_filter_timeout_on_the_loops_clock_is_a_stop() {
-        let bus = bus("filter-stale");
-        let clock = ManualClock::at(FAR_NS);
+    /// The command of a filter stage for a list handled on the loop's
+    /// clock when the newest request is `age_ns` old against the default
+    /// `controller.filter.input_timeout_ms`. The clock is set far beyond
+    /// the machine's own, so a stage reading the machine's clock would take
+    /// an old request for a fresh one.
+    fn command_for_request(name: &str, age_ns: impl Fn(u64) -> u64) -> VelocityCommand {
+        let bus = bus(name);
+        let clock = ManualClock::at(1_000_000_000 * 1_000_000_000);
         let mut stage = filter_stage(&bus, clock.now_ns());
         let timeout_ns = ServiceConfig::default()
             .controller
             .filter
             .input_timeout_ns();
-        let received_ns = clock.now_ns() - timeout_ns - MS;
-        let command = filter_command(&bus, &mut stage, &clock, received_ns, clock.now_ns());
+        let received_ns = clock.now_ns() - age_ns(timeout_ns);
+        filter_command(&bus, &mut stage, &clock, received_ns, clock.now_ns())
+    }
+
+    #[test]
+    fn a_request_older_than_the_filter_timeout_on_the_loops_clock_is_a_stop() {
+        let command = command_for_request("filter-stale", |timeout_ns| timeout_ns + MS);
         assert_eq!(command.command_status(), CommandStatus::StaleRequest);
         assert_eq!((command.left_m_s, command.right_m_s), (0.0, 0.0));
     }
 
     #[test]
     fn a_request_within_the_filter_timeout_on_the_loops_clock_is_passed_on() {
-        let bus = bus("filter-fresh");
-        let clock = ManualClock::at(FAR_NS);
-        let mut stage = filter_stage(&bus, clock.now_ns());
-        let timeout_ns = ServiceConfig::default()
-            .controller
-            .filter
-            .input_timeout_ns();
-        let received_ns = clock.now_ns() - timeout_ns + MS;
-        let command = filter_command(&bus, &mut stage, &clock, received_ns, clock.now_ns());
+        let command = command_for_request("filter-fresh", |timeout_ns| timeout_ns - MS);
         assert_eq!(command.command_status(), CommandStatus::Drive);
         assert!(command.left_m_s > 0.0 && command.right_m_s > 0.0);
     }

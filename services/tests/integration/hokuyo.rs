@@ -45,12 +45,15 @@ fn the_probe_over_tcp_reads_version_parameters_state_and_two_frames_of_the_room(
     assert_eq!(report.serial_number, "HUST10LX-DODGER");
     assert_eq!(report.status, "Sensor works well.");
     assert_eq!(report.scan_command, "MD");
-    assert_eq!((report.beams, report.valid_beams), (1081, 1081));
+    assert_eq!((report.scans.beams, report.scans.valid_beams), (1081, 1081));
     assert!((report.fov_deg - 270.0).abs() < 1e-9, "{report:?}");
-    assert_eq!(report.min_range_m, Some(2.0));
-    assert_eq!(report.max_range_m, Some(2.0));
-    assert_eq!(report.checksum_errors, 0);
-    assert!(report.rate_hz > 20.0 && report.rate_hz < 80.0, "{report:?}");
+    assert_eq!(report.scans.min_range_m, Some(2.0));
+    assert_eq!(report.scans.max_range_m, Some(2.0));
+    assert_eq!(report.scans.checksum_errors, 0);
+    assert!(
+        report.scans.rate_hz > 20.0 && report.scans.rate_hz < 80.0,
+        "{report:?}"
+    );
 }
 
 #[test]
@@ -70,8 +73,8 @@ fn the_urg_on_a_serial_port_streams_two_character_ms_frames() {
     .unwrap();
     assert_eq!(report.model, "URG-04LX");
     assert_eq!(report.scan_command, "MS");
-    assert_eq!((report.beams, report.valid_beams), (682, 682));
-    assert_eq!(report.min_range_m, Some(1.5));
+    assert_eq!((report.scans.beams, report.scans.valid_beams), (682, 682));
+    assert_eq!(report.scans.min_range_m, Some(1.5));
 }
 
 #[test]

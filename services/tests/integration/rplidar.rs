@@ -32,11 +32,14 @@ fn the_probe_reads_info_health_and_a_whole_revolution_of_the_room() {
     assert_eq!(report.health, "good");
     assert_eq!(report.serial_number.len(), 32);
     assert_eq!(report.scan_format, "express");
-    assert_eq!((report.samples, report.valid_beams), (360, 360));
-    assert_eq!(report.min_range_m, Some(2.0));
-    assert_eq!(report.max_range_m, Some(2.0));
-    assert_eq!(report.checksum_errors, 0);
-    assert!(report.rate_hz > 5.0 && report.rate_hz < 60.0, "{report:?}");
+    assert_eq!((report.samples, report.scans.valid_beams), (360, 360));
+    assert_eq!(report.scans.min_range_m, Some(2.0));
+    assert_eq!(report.scans.max_range_m, Some(2.0));
+    assert_eq!(report.scans.checksum_errors, 0);
+    assert!(
+        report.scans.rate_hz > 5.0 && report.scans.rate_hz < 60.0,
+        "{report:?}"
+    );
 }
 
 #[test]
@@ -45,8 +48,8 @@ fn the_standard_scan_gives_the_same_room_node_by_node() {
     let _device = emulator(&place, RplidarProfile::default());
     let report = probe(&place.link(), 115_200, RplidarScanMode::Standard, 4_500).unwrap();
     assert_eq!(report.scan_format, "standard");
-    assert_eq!((report.samples, report.valid_beams), (360, 360));
-    assert_eq!(report.min_range_m, Some(2.0));
+    assert_eq!((report.samples, report.scans.valid_beams), (360, 360));
+    assert_eq!(report.scans.min_range_m, Some(2.0));
 }
 
 #[test]
