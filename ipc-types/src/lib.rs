@@ -73,6 +73,38 @@ pub trait Message: ZeroCopySend + Pod + core::fmt::Debug {
     fn header_mut(&mut self) -> &mut Header;
 }
 
+/// Declares a message code's `#[repr(u32)]` enum and its `from_code`,
+/// which reads a code no variant has as the fallback named (a message may
+/// come from another build, or be garbage).
+macro_rules! code_enum {
+    (
+        $(#[$doc:meta])*
+        pub enum $name:ident, unknown codes $fallback:ident {
+            $($(#[$variant_doc:meta])* $variant:ident = $code:literal,)+
+        }
+    ) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        #[repr(u32)]
+        pub enum $name {
+            $($(#[$variant_doc])* $variant = $code,)+
+        }
+
+        impl $name {
+            #[doc = concat!(
+                "The value a code stands for; unknown codes are [`",
+                stringify!($name), "::", stringify!($fallback), "`]."
+            )]
+            pub fn from_code(code: u32) -> Self {
+                match code {
+                    $($code => Self::$variant,)+
+                    _ => Self::$fallback,
+                }
+            }
+        }
+    };
+}
+
 macro_rules! impl_message {
     ($($ty:ty),* $(,)?) => {
         $(impl Message for $ty {
@@ -276,26 +308,15 @@ pub struct MajorObstacle {
     pub predicted_distance_m: f64,
 }
 
-/// Perception status of a [`TrackedObstacles`] list.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum PerceptionStatus {
-    /// Built from a fresh scan.
-    Ok = 0,
-    /// No scan arrived within the deadline; the list is empty and must not be trusted.
-    Stale = 1,
-    /// The scan could not be used (bad geometry, no pose); the list is empty.
-    Fault = 2,
-}
-
-impl PerceptionStatus {
-    /// The status a code stands for; unknown codes are [`PerceptionStatus::Fault`].
-    pub fn from_code(code: u32) -> Self {
-        match code {
-            0 => Self::Ok,
-            1 => Self::Stale,
-            _ => Self::Fault,
-        }
+code_enum! {
+    /// Perception status of a [`TrackedObstacles`] list.
+    pub enum PerceptionStatus, unknown codes Fault {
+        /// Built from a fresh scan.
+        Ok = 0,
+        /// No scan arrived within the deadline; the list is empty and must not be trusted.
+        Stale = 1,
+        /// The scan could not be used (bad geometry, no pose); the list is empty.
+        Fault = 2,
     }
 }
 
@@ -382,66 +403,39 @@ impl TrackedObstacles {
     }
 }
 
-/// Why a [`VelocityCommand`] drives or holds the robot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum CommandStatus {
-    /// Driving along the path (the speed may still be 0: the fuzzy stop).
-    Drive = 0,
-    /// The last waypoint is reached; holding.
-    GoalReached = 1,
-    /// Perception is stale or faulty; holding.
-    StalePerception = 2,
-    /// Odometry is missing or stale; holding.
-    StaleOdometry = 3,
-    /// No free direction towards the path; holding and waiting.
-    Blocked = 4,
-    /// An input was unusable (NaN, out of range); holding.
-    Fault = 5,
-    /// Too many beams read closer than the sensor can measure: something
-    /// covers it; holding.
-    SensorBlocked = 6,
-    /// Filter mode: no fresh velocity request from the outside planner
-    /// (older than `controller.filter.input_timeout_ms`, or none yet); holding.
-    StaleRequest = 7,
-}
-
-impl CommandStatus {
-    /// The status a code stands for; unknown codes are [`CommandStatus::Fault`].
-    pub fn from_code(code: u32) -> Self {
-        match code {
-            0 => Self::Drive,
-            1 => Self::GoalReached,
-            2 => Self::StalePerception,
-            3 => Self::StaleOdometry,
-            4 => Self::Blocked,
-            6 => Self::SensorBlocked,
-            7 => Self::StaleRequest,
-            _ => Self::Fault,
-        }
+code_enum! {
+    /// Why a [`VelocityCommand`] drives or holds the robot.
+    pub enum CommandStatus, unknown codes Fault {
+        /// Driving along the path (the speed may still be 0: the fuzzy stop).
+        Drive = 0,
+        /// The last waypoint is reached; holding.
+        GoalReached = 1,
+        /// Perception is stale or faulty; holding.
+        StalePerception = 2,
+        /// Odometry is missing or stale; holding.
+        StaleOdometry = 3,
+        /// No free direction towards the path; holding and waiting.
+        Blocked = 4,
+        /// An input was unusable (NaN, out of range); holding.
+        Fault = 5,
+        /// Too many beams read closer than the sensor can measure: something
+        /// covers it; holding.
+        SensorBlocked = 6,
+        /// Filter mode: no fresh velocity request from the outside planner
+        /// (older than `controller.filter.input_timeout_ms`, or none yet); holding.
+        StaleRequest = 7,
     }
 }
 
-/// How the local target of a [`VelocityCommand`] was chosen.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum TargetKind {
-    /// No target (holding).
-    None = 0,
-    /// The straight line to the waypoint is free: the waypoint itself.
-    Waypoint = 1,
-    /// The line is blocked: the cheapest point in a free gap.
-    Gap = 2,
-}
-
-impl TargetKind {
-    /// The kind a code stands for; unknown codes are [`TargetKind::None`].
-    pub fn from_code(code: u32) -> Self {
-        match code {
-            1 => Self::Waypoint,
-            2 => Self::Gap,
-            _ => Self::None,
-        }
+code_enum! {
+    /// How the local target of a [`VelocityCommand`] was chosen.
+    pub enum TargetKind, unknown codes None {
+        /// No target (holding).
+        None = 0,
+        /// The straight line to the waypoint is free: the waypoint itself.
+        Waypoint = 1,
+        /// The line is blocked: the cheapest point in a free gap.
+        Gap = 2,
     }
 }
 
@@ -499,38 +493,23 @@ impl VelocityCommand {
     }
 }
 
-/// Why the actuator holds the wheels at zero.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum StopReason {
-    /// Not stopped: applying a fresh command.
-    None = 0,
-    /// No command received since start.
-    NoCommandYet = 1,
-    /// The newest command is older than `command_timeout`.
-    CommandTimeout = 2,
-    /// The command itself asks for zero speed.
-    CommandedStop = 3,
-    /// Shutting down.
-    Shutdown = 4,
-    /// The wheel backend reported a fault.
-    BackendFault = 5,
-    /// A command arrived with non-finite or out-of-range wheel speeds.
-    InvalidCommand = 6,
-}
-
-impl StopReason {
-    /// The reason a code stands for; unknown codes are [`StopReason::BackendFault`].
-    pub fn from_code(code: u32) -> Self {
-        match code {
-            0 => Self::None,
-            1 => Self::NoCommandYet,
-            2 => Self::CommandTimeout,
-            3 => Self::CommandedStop,
-            4 => Self::Shutdown,
-            6 => Self::InvalidCommand,
-            _ => Self::BackendFault,
-        }
+code_enum! {
+    /// Why the actuator holds the wheels at zero.
+    pub enum StopReason, unknown codes BackendFault {
+        /// Not stopped: applying a fresh command.
+        None = 0,
+        /// No command received since start.
+        NoCommandYet = 1,
+        /// The newest command is older than `command_timeout`.
+        CommandTimeout = 2,
+        /// The command itself asks for zero speed.
+        CommandedStop = 3,
+        /// Shutting down.
+        Shutdown = 4,
+        /// The wheel backend reported a fault.
+        BackendFault = 5,
+        /// A command arrived with non-finite or out-of-range wheel speeds.
+        InvalidCommand = 6,
     }
 }
 
@@ -753,3 +732,31 @@ impl_message!(
     PlannerRequest,
     RouteUpdate,
 );
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_code_reads_back_as_its_variant_and_an_unknown_one_as_the_fallback() {
+        for status in [
+            CommandStatus::Drive,
+            CommandStatus::GoalReached,
+            CommandStatus::StalePerception,
+            CommandStatus::StaleOdometry,
+            CommandStatus::Blocked,
+            CommandStatus::Fault,
+            CommandStatus::SensorBlocked,
+            CommandStatus::StaleRequest,
+        ] {
+            assert_eq!(CommandStatus::from_code(status as u32), status);
+        }
+        assert_eq!(CommandStatus::from_code(99), CommandStatus::Fault);
+        assert_eq!(PerceptionStatus::from_code(1), PerceptionStatus::Stale);
+        assert_eq!(PerceptionStatus::from_code(3), PerceptionStatus::Fault);
+        assert_eq!(TargetKind::from_code(2), TargetKind::Gap);
+        assert_eq!(TargetKind::from_code(7), TargetKind::None);
+        assert_eq!(StopReason::from_code(6), StopReason::InvalidCommand);
+        assert_eq!(StopReason::from_code(u32::MAX), StopReason::BackendFault);
+    }
+}
