@@ -1,5 +1,6 @@
 //! The one shape of every process's loop: a [`Stage`] says what wakes it
-//! (an input's event, a fixed-rate tick, a deadline, a device's bytes) and
+//! (an input's event, or a few inputs', a fixed-rate tick, a deadline, a
+//! device's bytes) and
 //! what it does on each; [`StageLoop::run`] owns the rest: the epoll
 //! [`Waiter`], the [`Ticker`], the one [`Deadline`] timer (armed where the
 //! stage asks, as an iceoryx2 listener with a deadline is, so a stage never
@@ -9,8 +10,8 @@
 //!
 //! The lifecycle follows a robotics task's: the stage is built and checks
 //! its settings before the loop (`new`), then the loop calls
-//! [`Stage::on_input`], [`Stage::on_tick`], [`Stage::on_deadline`],
-//! [`Stage::on_device`] as the wake-ups come, and [`Stage::stop`] once on
+//! [`Stage::on_input`], [`Stage::on_further_input`], [`Stage::on_tick`],
+//! [`Stage::on_deadline`], [`Stage::on_device`] as the wake-ups come, and [`Stage::stop`] once on
 //! the way out. A cycle is opened by the loop at every wake-up, timed from
 //! the wake's own deadline (the tick's, the deadline's); an input handler
 //! re-opens it at each message's publish time ([`Cx::begin`]), and a cycle
@@ -19,26 +20,18 @@
 //!
 //! Stage logic reads the time through [`Cx::now_ns`], a [`Clock`] the loop
 //! is given, so it can be driven in a test with a
-//! [`super::clock::ManualClock`] and a sink that keeps what it is handed:
+//! [`super::clock::ManualClock`] and a [`KeptCycles`] sink that keeps what
+//! it is handed:
 //!
 //! ```
 //! use runtime::clock::{Clock, ManualClock};
 //! use runtime::cycle::CycleStats;
-//! use runtime::stage::{Cx, CycleSink, LoopError};
-//! use ipc_types::{ServiceId, StageTiming};
-//!
-//! #[derive(Default)]
-//! struct Kept(Vec<StageTiming>);
-//! impl CycleSink for Kept {
-//!     fn finished(&mut self, timing: &StageTiming) -> Result<(), LoopError> {
-//!         self.0.push(*timing);
-//!         Ok(())
-//!     }
-//! }
+//! use runtime::stage::{Cx, KeptCycles};
+//! use ipc_types::ServiceId;
 //!
 //! let clock = ManualClock::at(1_000);
 //! let mut stats = CycleStats::new(ServiceId::Tracker, 50_000_000);
-//! let mut kept = Kept::default();
+//! let mut kept = KeptCycles::default();
 //! let mut cx = Cx::new(&clock, &mut stats, &mut kept);
 //! cx.begin(400);
 //! clock.advance(250);
@@ -68,6 +61,10 @@ const TICK: u64 = 2;
 const DEADLINE: u64 = 3;
 /// Token of the stage's device descriptor.
 const DEVICE: u64 = 4;
+/// Token of the stage's first further input; the others follow it.
+const FURTHER_INPUT: u64 = 8;
+/// Most further inputs a stage may be woken by ([`Stage::further_input`]).
+pub const MAX_FURTHER_INPUTS: usize = 4;
 
 /// Why the loop could not wait or hand a cycle on.
 #[derive(Debug, thiserror::Error)]
@@ -97,6 +94,19 @@ pub struct NoSink;
 
 impl CycleSink for NoSink {
     fn finished(&mut self, _timing: &StageTiming) -> Result<(), LoopError> {
+        Ok(())
+    }
+}
+
+/// A sink that keeps every timing message it is handed, in order: for
+/// driving a stage's handlers in a unit test and reading its cycles after.
+/// It grows with each cycle, so it is not for a process's loop.
+#[derive(Debug, Default, Clone)]
+pub struct KeptCycles(pub Vec<StageTiming>);
+
+impl CycleSink for KeptCycles {
+    fn finished(&mut self, timing: &StageTiming) -> Result<(), LoopError> {
+        self.0.push(*timing);
         Ok(())
     }
 }
@@ -198,8 +208,17 @@ pub trait Stage {
     type Error: From<LoopError>;
 
     /// The listener of the input whose messages wake it, if any (other
-    /// inputs are read when it wakes).
+    /// inputs are read when it wakes, or wake it too: [`Stage::further_input`]).
     fn input(&self) -> Option<&Listener<ipc::Service>> {
+        None
+    }
+
+    /// The listener of a further input that wakes it on its own, `index`
+    /// from 0 below [`MAX_FURTHER_INPUTS`], `None` past the last: for a
+    /// stage that must answer two topics as their messages come (the
+    /// bridge's obstacle lists and commands). Asked once, at start.
+    fn further_input(&self, index: usize) -> Option<&Listener<ipc::Service>> {
+        let _ = index;
         None
     }
 
@@ -223,6 +242,12 @@ pub trait Stage {
     /// Its input's event came: read the messages, one cycle each.
     fn on_input(&mut self, cx: &mut Cx<'_>) -> Result<(), Self::Error> {
         let _ = cx;
+        Ok(())
+    }
+
+    /// The event of its further input `index` came: read its messages.
+    fn on_further_input(&mut self, index: usize, cx: &mut Cx<'_>) -> Result<(), Self::Error> {
+        let _ = (index, cx);
         Ok(())
     }
 
@@ -296,6 +321,14 @@ impl StageLoop {
                 .watch(listener, INPUT)
                 .map_err(LoopError::from)?;
         }
+        for index in 0..MAX_FURTHER_INPUTS {
+            let Some(listener) = stage.further_input(index) else {
+                break;
+            };
+            self.waiter
+                .watch(listener, FURTHER_INPUT + index as u64)
+                .map_err(LoopError::from)?;
+        }
         if let Some(ticker) = &ticker {
             self.waiter.watch(ticker, TICK).map_err(LoopError::from)?;
         }
@@ -343,6 +376,13 @@ impl StageLoop {
                     let now_ns = cx.now_ns();
                     cx.begin(now_ns);
                     stage.on_device(&mut cx)?;
+                }
+                Wake::Ready(token)
+                    if (FURTHER_INPUT..FURTHER_INPUT + MAX_FURTHER_INPUTS as u64)
+                        .contains(&token) =>
+                {
+                    delay(self.injected_delay);
+                    stage.on_further_input((token - FURTHER_INPUT) as usize, &mut cx)?;
                 }
                 Wake::Ready(_) => continue,
             }
@@ -457,16 +497,6 @@ mod tests {
 
     const MS: u64 = 1_000_000;
 
-    #[derive(Default)]
-    struct Kept(Vec<StageTiming>);
-
-    impl CycleSink for Kept {
-        fn finished(&mut self, timing: &StageTiming) -> Result<(), LoopError> {
-            self.0.push(*timing);
-            Ok(())
-        }
-    }
-
     #[test]
     fn an_input_deadline_is_overdue_periods_after_the_input_then_each_period() {
         let mut d = InputDeadline::new(50 * MS, 3.0, 0);
@@ -493,7 +523,7 @@ mod tests {
     fn a_cycle_counts_only_when_the_stage_ends_it() {
         let clock = ManualClock::at(10 * MS);
         let mut stats = CycleStats::new(ServiceId::Lidar, 5 * MS);
-        let mut kept = Kept::default();
+        let mut kept = KeptCycles::default();
         let mut cx = Cx::new(&clock, &mut stats, &mut kept);
         cx.begin(10 * MS);
         // A wake-up with nothing to do: no end, no cycle.
@@ -513,7 +543,7 @@ mod tests {
     fn a_cycle_that_published_ends_at_the_publish_stamp_on_the_injected_clock() {
         let clock = ManualClock::at(100);
         let mut stats = CycleStats::new(ServiceId::Tracker, MS);
-        let mut kept = Kept::default();
+        let mut kept = KeptCycles::default();
         let mut cx = Cx::new(&clock, &mut stats, &mut kept);
         cx.begin(90);
         cx.stats().output_published(130);
