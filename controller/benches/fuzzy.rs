@@ -3,6 +3,14 @@
 //! paper rule base at most 1.05x). The baseline runs first and last, so a
 //! drift of the machine during the run shows as two different baselines.
 //!
+//! Variants: `compiled` is the paper's rule base compiled to code (the
+//! default configuration), `general` the same rule base from its tables as
+//! a rule base loaded at run time gets them (the fixed-size tables of its
+//! size class), `unbounded` the tables that rule bases beyond every size
+//! class get. `evaluate` writes the memberships and strengths (as the
+//! controller stage reads them), `output` only returns the output, as the
+//! hand-written baseline does.
+//!
 //! `cargo bench -p controller --bench fuzzy`
 
 use std::hint::black_box;
@@ -86,10 +94,18 @@ fn bench_fuzzy(c: &mut Criterion) {
     let compiled = FuzzyEngine::paper();
     assert_eq!(compiled.kernel(), Kernel::CompiledPaper);
     let general = FuzzyEngine::paper().general();
-    for engine in [&compiled, &general] {
+    assert_eq!(general.kernel(), Kernel::FixedSize);
+    let unbounded = FuzzyEngine::paper().unbounded();
+    assert_eq!(unbounded.kernel(), Kernel::General);
+    for engine in [&compiled, &general, &unbounded] {
         let mut eval = engine.evaluation();
         for &(d, cl) in &points {
             let output = engine.evaluate(&[d, cl], &mut eval);
+            assert_eq!(
+                output.to_bits(),
+                engine.output(&[d, cl]).to_bits(),
+                "output alone differs at ({d}, {cl})"
+            );
             assert!(
                 (output - hand_written(d, cl)).abs() < 1e-12,
                 "baseline disagrees at ({d}, {cl})"
@@ -121,29 +137,37 @@ fn bench_fuzzy(c: &mut Criterion) {
             sum
         })
     });
+    let product_sum = |engine: &FuzzyEngine| {
+        engine
+            .clone()
+            .with_operators(AndOperator::Product, Aggregation::Sum)
+    };
     let variants = [
         ("compiled_min_max", compiled.clone()),
         ("general_min_max", general.clone()),
-        (
-            "compiled_product_sum",
-            compiled
-                .clone()
-                .with_operators(AndOperator::Product, Aggregation::Sum),
-        ),
-        (
-            "general_product_sum",
-            general
-                .clone()
-                .with_operators(AndOperator::Product, Aggregation::Sum),
-        ),
+        ("unbounded_min_max", unbounded.clone()),
+        ("compiled_product_sum", product_sum(&compiled)),
+        ("general_product_sum", product_sum(&general)),
+        ("unbounded_product_sum", product_sum(&unbounded)),
     ];
-    for (name, engine) in variants {
+    for (name, engine) in &variants {
         let mut eval = engine.evaluation();
-        group.bench_function(name, |b| {
+        group.bench_function(format!("{name}_evaluate"), |b| {
             b.iter(|| {
                 let mut sum = 0.0;
                 for &(d, cl) in &points {
                     sum += engine.evaluate(&[black_box(d), black_box(cl)], &mut eval);
+                }
+                sum
+            })
+        });
+    }
+    for (name, engine) in &variants[..3] {
+        group.bench_function(format!("{name}_output"), |b| {
+            b.iter(|| {
+                let mut sum = 0.0;
+                for &(d, cl) in &points {
+                    sum += engine.output(&[black_box(d), black_box(cl)]);
                 }
                 sum
             })

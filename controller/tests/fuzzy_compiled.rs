@@ -1,7 +1,8 @@
 //! The compiled paper rule base: generated from `paper.toml` as it is
 //! today, chosen for that rule base only (and so by the default
-//! configuration), and equal to the general engine to 1e-12 on a dense grid
-//! and on random points, for every operator variant.
+//! configuration), and equal to the general engine (both its fixed-size
+//! tables and its unbounded ones) to 1e-12 on a dense grid and on random
+//! points, for every operator variant.
 
 use std::path::Path;
 
@@ -24,19 +25,31 @@ fn variants() -> [(AndOperator, Aggregation); 4] {
     ]
 }
 
-/// The paper's rule base with `variant`'s operators: compiled, general.
-fn engines(variant: (AndOperator, Aggregation)) -> (FuzzyEngine, FuzzyEngine) {
+/// The paper's rule base with `variant`'s operators: compiled, then from
+/// its tables as a rule base loaded at run time gets them (the fixed-size
+/// ones), then from the unbounded tables.
+fn engines(variant: (AndOperator, Aggregation)) -> [FuzzyEngine; 3] {
     let compiled = FuzzyEngine::paper().with_operators(variant.0, variant.1);
     assert_eq!(compiled.kernel(), Kernel::CompiledPaper);
     let general = compiled.clone().general();
-    assert_eq!(general.kernel(), Kernel::General);
-    (compiled, general)
+    assert_eq!(general.kernel(), Kernel::FixedSize);
+    let unbounded = compiled.clone().unbounded();
+    assert_eq!(unbounded.kernel(), Kernel::General);
+    [compiled, general, unbounded]
 }
 
-/// The compiled and the general engine on one point: outputs,
-/// memberships and strengths all within 1e-12.
-fn agree(engines: &(FuzzyEngine, FuzzyEngine), d: f64, c: f64) -> Result<(), String> {
-    let (compiled, general) = engines;
+/// The compiled engine and each of the others on one point: outputs
+/// (of `evaluate` and of `output`), memberships and strengths all within
+/// 1e-12.
+fn agree(engines: &[FuzzyEngine; 3], d: f64, c: f64) -> Result<(), String> {
+    let [compiled, rest @ ..] = engines;
+    for general in rest {
+        agree_pair(compiled, general, d, c)?;
+    }
+    Ok(())
+}
+
+fn agree_pair(compiled: &FuzzyEngine, general: &FuzzyEngine, d: f64, c: f64) -> Result<(), String> {
     let (and, aggregation) = (compiled.and_operator(), compiled.aggregation());
     let (mut a, mut b) = (compiled.evaluation(), general.evaluation());
     let out_a = compiled.evaluate(&[d, c], &mut a);
@@ -44,7 +57,10 @@ fn agree(engines: &(FuzzyEngine, FuzzyEngine), d: f64, c: f64) -> Result<(), Str
     let close = |x: &[f64], y: &[f64]| {
         x.len() == y.len() && x.iter().zip(y).all(|(p, q)| (p - q).abs() <= 1e-12)
     };
+    let (only_a, only_b) = (compiled.output(&[d, c]), general.output(&[d, c]));
     if (out_a - out_b).abs() <= 1e-12
+        && only_a.to_bits() == out_a.to_bits()
+        && only_b.to_bits() == out_b.to_bits()
         && close(a.memberships(), b.memberships())
         && close(a.strengths(), b.strengths())
         && a.fault() == b.fault()
@@ -52,9 +68,10 @@ fn agree(engines: &(FuzzyEngine, FuzzyEngine), d: f64, c: f64) -> Result<(), Str
         Ok(())
     } else {
         Err(format!(
-            "{and:?}/{aggregation:?} at ({d}, {c}): compiled {out_a} {:?} {:?}, general {out_b} {:?} {:?}",
+            "{and:?}/{aggregation:?} at ({d}, {c}): compiled {out_a} ({only_a}) {:?} {:?}, {:?} {out_b} ({only_b}) {:?} {:?}",
             a.memberships(),
             a.strengths(),
+            general.kernel(),
             b.memberships(),
             b.strengths()
         ))
@@ -112,7 +129,7 @@ proptest! {
 }
 
 #[test]
-fn a_file_with_the_papers_numbers_runs_compiled_and_any_other_runs_general() {
+fn a_file_with_the_papers_numbers_runs_compiled_and_any_other_runs_its_tables() {
     let renamed = PAPER_RULE_BASE.replace("\"fast\"", "\"quick\"");
     let same_numbers = FuzzyEngine::parse(&renamed, "renamed.toml").unwrap();
     assert_eq!(same_numbers.kernel(), Kernel::CompiledPaper);
@@ -130,7 +147,7 @@ fn a_file_with_the_papers_numbers_runs_compiled_and_any_other_runs_general() {
         assert!(PAPER_RULE_BASE.contains(from), "{from}");
         let changed =
             FuzzyEngine::parse(&PAPER_RULE_BASE.replacen(from, to, 1), "changed.toml").unwrap();
-        assert_eq!(changed.kernel(), Kernel::General, "{from} -> {to}");
+        assert_eq!(changed.kernel(), Kernel::FixedSize, "{from} -> {to}");
     }
     // A rule concluding another term.
     let rule = "when = { distance = \"medium\", closing = \"stationary\" }\nthen = \"slow\"";
@@ -140,7 +157,7 @@ fn a_file_with_the_papers_numbers_runs_compiled_and_any_other_runs_general() {
         "when = { distance = \"medium\", closing = \"stationary\" }\nthen = \"average\"",
     );
     let engine = FuzzyEngine::parse(&other_rule, "rules.toml").unwrap();
-    assert_eq!(engine.kernel(), Kernel::General);
+    assert_eq!(engine.kernel(), Kernel::FixedSize);
 }
 
 #[test]

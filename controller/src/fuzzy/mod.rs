@@ -31,6 +31,7 @@ pub mod codegen;
 #[rustfmt::skip]
 mod compiled_paper;
 mod engine;
+mod fixed;
 pub mod rule_base;
 
 pub use engine::{

@@ -228,7 +228,9 @@ impl RuleBaseFile {
             aggregation: self.aggregation,
             fault_output,
             kernel: Kernel::General,
+            fixed: None,
         };
+        engine.build_fixed();
         engine.kernel = engine.select_kernel();
         Ok(engine)
     }
