@@ -114,23 +114,29 @@ fn plain(engine: &FuzzyEngine, text: &str, x: &[f64]) -> (f64, Vec<f64>, Vec<f64
         Aggregation::Sum => a + b,
     };
     let mut strengths = vec![0.0; outputs];
-    let file: toml::Value = toml::from_str(text).unwrap();
-    for rule in file["rules"].as_array().unwrap() {
-        let when = rule["when"].as_table().unwrap();
+    let file: toml::Value = toml::from_str(text).expect("the rule base made above");
+    for rule in file["rules"].as_array().expect("the rule base made above") {
+        let when = rule["when"].as_table().expect("the rule base made above");
         let fired = (0..engine.input_count())
             .map(|i| {
-                let term = when[engine.input_name(i)].as_str().unwrap();
-                let k = engine.term_names(i).iter().position(|t| t == term).unwrap();
+                let term = when[engine.input_name(i)]
+                    .as_str()
+                    .expect("the rule base made above");
+                let k = engine
+                    .term_names(i)
+                    .iter()
+                    .position(|t| t == term)
+                    .expect("the rule base made above");
                 per_input[i][k]
             })
             .reduce(and)
-            .unwrap();
-        let then = rule["then"].as_str().unwrap();
+            .expect("the rule base made above");
+        let then = rule["then"].as_str().expect("the rule base made above");
         let o = engine
             .output_names()
             .iter()
             .position(|n| n == then)
-            .unwrap();
+            .expect("the rule base made above");
         strengths[o] = aggregate(strengths[o], fired);
     }
     let mut numerator = 0.0;

@@ -8,12 +8,21 @@
 //!
 //! A rule base is read ([`rule_base`]) and validated into a [`FuzzyEngine`];
 //! [`FuzzyEngine::evaluate`] then runs without allocating, writing the
-//! memberships and output strengths into an [`Evaluation`] made once.
+//! memberships and output strengths into an [`Evaluation`] made once;
+//! [`FuzzyEngine::output`] gives the same output without them, for callers
+//! that do not read them.
 //!
-//! The built-in rule base also exists compiled to straight-line code
-//! ([`codegen`], `compiled_paper.rs`); an engine whose rule base has exactly
-//! its numbers runs that code ([`Kernel::CompiledPaper`]), any other the
-//! general one. Both give the same bits (a test checks).
+//! Three kernels evaluate a rule base ([`Kernel`]). The built-in rule base
+//! also exists compiled to straight-line code ([`codegen`],
+//! `compiled_paper.rs`); an engine whose rule base has exactly its numbers
+//! runs that code ([`Kernel::CompiledPaper`]). Any other rule base, such as
+//! one loaded at run time, is evaluated from its tables: fixed-size ones
+//! when it fits a size class ([`Kernel::FixedSize`], `fixed.rs`: loops of
+//! constant length over a structure of arrays, which the compiler unrolls),
+//! else vectors walked by loops whose lengths come from the rule base
+//! ([`Kernel::General`]). The two table kernels give the same bits as a
+//! plain evaluation; the compiled code agrees with them to 1e-12 (tests
+//! check both).
 //!
 //! ```
 //! use controller::fuzzy::FuzzyEngine;
@@ -24,6 +33,8 @@
 //! assert_eq!(engine.evaluate(&[250.0, 250.0], &mut eval), 2.0);
 //! // A NaN input is a fault and gives stop.
 //! assert_eq!(engine.evaluate(&[f64::NAN, 0.0], &mut eval), 0.0);
+//! // The output alone, the same bits.
+//! assert_eq!(engine.output(&[250.0, 250.0]), 2.0);
 //! ```
 
 pub mod codegen;
