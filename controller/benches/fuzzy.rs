@@ -11,9 +11,14 @@
 //! controller stage reads them), `output` only returns the output, as the
 //! hand-written baseline does.
 //!
+//! After criterion's figures, the same variants in paired rounds (see
+//! `paired_rounds`), whose ratios a changing load on the machine disturbs
+//! less.
+//!
 //! `cargo bench -p controller --bench fuzzy`
 
 use std::hint::black_box;
+use std::time::Instant;
 
 use controller::fuzzy::{Aggregation, AndOperator, FuzzyEngine, Kernel};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -175,6 +180,88 @@ fn bench_fuzzy(c: &mut Criterion) {
     }
     group.bench_function("hand_written_baseline_again", baseline);
     group.finish();
+    paired_rounds(&points, &variants);
+}
+
+/// Each variant's best time for the 64 points over many short rounds, all
+/// variants taken in turn within every round (the baseline first and last
+/// in each), printed with its ratio to the baseline. Criterion measures
+/// each variant for seconds, one after the other, so on a machine shared
+/// with other work the load can change between a variant and the
+/// baseline; here every variant meets the same load, and the best round
+/// is the one least disturbed.
+fn paired_rounds(points: &[(f64, f64)], variants: &[(&str, FuzzyEngine)]) {
+    const ROUNDS: usize = 4000;
+    const REPEATS: u32 = 20;
+    type Run<'a> = Box<dyn FnMut() -> f64 + 'a>;
+    let mut runs: Vec<(String, Run)> = Vec::new();
+    let baseline = || -> Run {
+        Box::new(|| {
+            let mut sum = 0.0;
+            for &(d, cl) in points {
+                sum += hand_written(black_box(d), black_box(cl));
+            }
+            sum
+        })
+    };
+    runs.push(("hand_written_baseline".into(), baseline()));
+    runs.push((
+        "hand_written_select_baseline".into(),
+        Box::new(|| {
+            let mut sum = 0.0;
+            for &(d, cl) in points {
+                sum += hand_written_select(black_box(d), black_box(cl));
+            }
+            sum
+        }),
+    ));
+    for (name, engine) in variants {
+        let mut eval = engine.evaluation();
+        runs.push((
+            format!("{name}_evaluate"),
+            Box::new(move || {
+                let mut sum = 0.0;
+                for &(d, cl) in points {
+                    sum += engine.evaluate(&[black_box(d), black_box(cl)], &mut eval);
+                }
+                sum
+            }),
+        ));
+    }
+    for (name, engine) in &variants[..3] {
+        runs.push((
+            format!("{name}_output"),
+            Box::new(move || {
+                let mut sum = 0.0;
+                for &(d, cl) in points {
+                    sum += engine.output(&[black_box(d), black_box(cl)]);
+                }
+                sum
+            }),
+        ));
+    }
+    runs.push(("hand_written_baseline_again".into(), baseline()));
+
+    let mut best = vec![f64::INFINITY; runs.len()];
+    for _ in 0..ROUNDS {
+        for ((_, run), best) in runs.iter_mut().zip(&mut best) {
+            let start = Instant::now();
+            let mut sum = 0.0;
+            for _ in 0..REPEATS {
+                sum += run();
+            }
+            black_box(sum);
+            *best = best.min(start.elapsed().as_secs_f64() * 1e9 / f64::from(REPEATS));
+        }
+    }
+    let reference = 0.5 * (best[0] + best[best.len() - 1]);
+    println!(
+        "\npaired rounds ({ROUNDS} rounds, every variant in each): best 64 evaluations, \
+         ratio to the baseline (mean of first and last)"
+    );
+    for ((name, _), best) in runs.iter().zip(&best) {
+        println!("  {name:32} {best:8.0} ns  {:5.2}x", best / reference);
+    }
 }
 
 criterion_group!(benches, bench_fuzzy);
