@@ -527,11 +527,8 @@ impl FuzzyEngine {
     }
 
     /// [`FuzzyEngine::evaluate`] for one pair of operators, by the engine's
-    /// kernel. Out of line: one small function per pair keeps each kernel's
-    /// code as tight as if it were alone (in one large function the
-    /// compiler turned some selects into branches, which a stream of varied
-    /// inputs mispredicts).
-    #[inline(never)]
+    /// kernel.
+    #[inline(always)]
     fn inspected<A: And, G: Aggregate>(
         &self,
         inputs: &[f64],
@@ -548,8 +545,8 @@ impl FuzzyEngine {
     }
 
     /// [`FuzzyEngine::output`] for one pair of operators, by the engine's
-    /// kernel (out of line, as [`FuzzyEngine::inspected`]).
-    #[inline(never)]
+    /// kernel.
+    #[inline(always)]
     fn uninspected<A: And, G: Aggregate>(&self, inputs: &[f64]) -> Option<f64> {
         match self.kernel {
             Kernel::CompiledPaper => self.compiled_paper::<A, G, false>(inputs, &mut [], &mut []),
