@@ -3,9 +3,22 @@
 //! paper rule base at most 1.05x). The baseline runs first and last, so a
 //! drift of the machine during the run shows as two different baselines.
 //!
+//! Variants: `compiled` is the paper's rule base compiled to code (the
+//! default configuration), `general` the same rule base from its tables as
+//! a rule base loaded at run time gets them (the fixed-size tables of its
+//! size class), `unbounded` the tables that rule bases beyond every size
+//! class get. `evaluate` writes the memberships and strengths (as the
+//! controller stage reads them), `output` only returns the output, as the
+//! hand-written baseline does.
+//!
+//! After criterion's figures, the same variants in paired rounds (see
+//! `paired_rounds`), whose ratios a changing load on the machine disturbs
+//! less.
+//!
 //! `cargo bench -p controller --bench fuzzy`
 
 use std::hint::black_box;
+use std::time::Instant;
 
 use controller::fuzzy::{Aggregation, AndOperator, FuzzyEngine, Kernel};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -86,10 +99,18 @@ fn bench_fuzzy(c: &mut Criterion) {
     let compiled = FuzzyEngine::paper();
     assert_eq!(compiled.kernel(), Kernel::CompiledPaper);
     let general = FuzzyEngine::paper().general();
-    for engine in [&compiled, &general] {
+    assert_eq!(general.kernel(), Kernel::FixedSize);
+    let unbounded = FuzzyEngine::paper().unbounded();
+    assert_eq!(unbounded.kernel(), Kernel::General);
+    for engine in [&compiled, &general, &unbounded] {
         let mut eval = engine.evaluation();
         for &(d, cl) in &points {
             let output = engine.evaluate(&[d, cl], &mut eval);
+            assert_eq!(
+                output.to_bits(),
+                engine.output(&[d, cl]).to_bits(),
+                "output alone differs at ({d}, {cl})"
+            );
             assert!(
                 (output - hand_written(d, cl)).abs() < 1e-12,
                 "baseline disagrees at ({d}, {cl})"
@@ -121,25 +142,22 @@ fn bench_fuzzy(c: &mut Criterion) {
             sum
         })
     });
+    let product_sum = |engine: &FuzzyEngine| {
+        engine
+            .clone()
+            .with_operators(AndOperator::Product, Aggregation::Sum)
+    };
     let variants = [
         ("compiled_min_max", compiled.clone()),
         ("general_min_max", general.clone()),
-        (
-            "compiled_product_sum",
-            compiled
-                .clone()
-                .with_operators(AndOperator::Product, Aggregation::Sum),
-        ),
-        (
-            "general_product_sum",
-            general
-                .clone()
-                .with_operators(AndOperator::Product, Aggregation::Sum),
-        ),
+        ("unbounded_min_max", unbounded.clone()),
+        ("compiled_product_sum", product_sum(&compiled)),
+        ("general_product_sum", product_sum(&general)),
+        ("unbounded_product_sum", product_sum(&unbounded)),
     ];
-    for (name, engine) in variants {
+    for (name, engine) in &variants {
         let mut eval = engine.evaluation();
-        group.bench_function(name, |b| {
+        group.bench_function(format!("{name}_evaluate"), |b| {
             b.iter(|| {
                 let mut sum = 0.0;
                 for &(d, cl) in &points {
@@ -149,8 +167,101 @@ fn bench_fuzzy(c: &mut Criterion) {
             })
         });
     }
+    for (name, engine) in &variants[..3] {
+        group.bench_function(format!("{name}_output"), |b| {
+            b.iter(|| {
+                let mut sum = 0.0;
+                for &(d, cl) in &points {
+                    sum += engine.output(&[black_box(d), black_box(cl)]);
+                }
+                sum
+            })
+        });
+    }
     group.bench_function("hand_written_baseline_again", baseline);
     group.finish();
+    paired_rounds(&points, &variants);
+}
+
+/// Each variant's best time for the 64 points over many short rounds, all
+/// variants taken in turn within every round (the baseline first and last
+/// in each), printed with its ratio to the baseline. Criterion measures
+/// each variant for seconds, one after the other, so on a machine shared
+/// with other work the load can change between a variant and the
+/// baseline; here every variant meets the same load, and the best round
+/// is the one least disturbed.
+fn paired_rounds(points: &[(f64, f64)], variants: &[(&str, FuzzyEngine)]) {
+    const ROUNDS: usize = 4000;
+    const REPEATS: u32 = 20;
+    type Run<'a> = Box<dyn FnMut() -> f64 + 'a>;
+    let mut runs: Vec<(String, Run)> = Vec::new();
+    let baseline = || -> Run {
+        Box::new(|| {
+            let mut sum = 0.0;
+            for &(d, cl) in points {
+                sum += hand_written(black_box(d), black_box(cl));
+            }
+            sum
+        })
+    };
+    runs.push(("hand_written_baseline".into(), baseline()));
+    runs.push((
+        "hand_written_select_baseline".into(),
+        Box::new(|| {
+            let mut sum = 0.0;
+            for &(d, cl) in points {
+                sum += hand_written_select(black_box(d), black_box(cl));
+            }
+            sum
+        }),
+    ));
+    for (name, engine) in variants {
+        let mut eval = engine.evaluation();
+        runs.push((
+            format!("{name}_evaluate"),
+            Box::new(move || {
+                let mut sum = 0.0;
+                for &(d, cl) in points {
+                    sum += engine.evaluate(&[black_box(d), black_box(cl)], &mut eval);
+                }
+                sum
+            }),
+        ));
+    }
+    for (name, engine) in &variants[..3] {
+        runs.push((
+            format!("{name}_output"),
+            Box::new(move || {
+                let mut sum = 0.0;
+                for &(d, cl) in points {
+                    sum += engine.output(&[black_box(d), black_box(cl)]);
+                }
+                sum
+            }),
+        ));
+    }
+    runs.push(("hand_written_baseline_again".into(), baseline()));
+
+    let mut best = vec![f64::INFINITY; runs.len()];
+    for _ in 0..ROUNDS {
+        for ((_, run), best) in runs.iter_mut().zip(&mut best) {
+            let start = Instant::now();
+            let mut sum = 0.0;
+            for _ in 0..REPEATS {
+                sum += run();
+            }
+            black_box(sum);
+            *best = best.min(start.elapsed().as_secs_f64() * 1e9 / f64::from(REPEATS));
+        }
+    }
+    let reference = 0.5 * (best[0] + best[best.len() - 1]);
+    println!(
+        "\npaired rounds ({ROUNDS} rounds, every variant in each): best 64 evaluations, \
+         ratio to the baseline (mean of first and last)"
+    );
+    for ((name, _), best) in runs.iter().zip(&best) {
+        println!("  {name:32} {best:8.0} ns  {:5.2}x", best / reference);
+    }
 }
 
 criterion_group!(benches, bench_fuzzy);
