@@ -35,6 +35,10 @@ pub enum Command {
     Echo(EchoArgs),
     /// Install the binary, scenarios, configuration and systemd units.
     Install(InstallArgs),
+    /// Resolve the configuration (and the sim world's scenario) into the
+    /// run plan every process of the set runs on, as JSON: what
+    /// `dodger-service NAME --plan F` reads (the systemd units do).
+    Plan(PlanArgs),
     /// Measure the running system: fault injection, latency, jitter.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -302,6 +306,17 @@ pub struct RunArgs {
     /// Also write the summary as JSON to this file.
     #[arg(long, value_name = "F")]
     pub summary_json: Option<PathBuf>,
+}
+
+/// `dodger plan`
+#[derive(Debug, Clone, Args)]
+pub struct PlanArgs {
+    /// The configuration to resolve.
+    #[command(flatten)]
+    pub set: SetArgs,
+    /// Write the plan here (created with its folder; default: stdout).
+    #[arg(long, value_name = "F")]
+    pub out: Option<PathBuf>,
 }
 
 /// `dodger service`

@@ -4,7 +4,11 @@
 use std::path::{Path, PathBuf};
 
 /// The units, as in `services/systemd/`, written for the default paths.
-const UNITS: [(&str, &str); 6] = [
+const UNITS: [(&str, &str); 7] = [
+    (
+        "dodger-plan.service",
+        include_str!("../systemd/dodger-plan.service"),
+    ),
     (
         "dodger-lidar.service",
         include_str!("../systemd/dodger-lidar.service"),

@@ -41,9 +41,13 @@ pub struct ControllerPlan {
 
 impl RunPlan {
     /// The plan of `config`: its scenario read when it drives the simulated
-    /// world.
-    pub fn resolve(config: ServiceConfig) -> Result<Self, ConfigError> {
+    /// world, its path made absolute so that the plan means the same from
+    /// any working folder.
+    pub fn resolve(mut config: ServiceConfig) -> Result<Self, ConfigError> {
         let scenario = if config.simulated_world() {
+            if let Ok(absolute) = std::path::absolute(&config.lidar.scenario) {
+                config.lidar.scenario = absolute;
+            }
             Some(Scenario::load(&config.lidar.scenario)?)
         } else {
             None

@@ -38,6 +38,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Topics(args)) => inspect::topics(&args),
         Some(Command::Echo(args)) => inspect::echo(&args),
         Some(Command::Install(args)) => inspect::install(&args),
+        Some(Command::Plan(args)) => run::plan(&args),
         Some(Command::Bench(crate::cli::BenchCommand::Faults(args))) => faults::run(&args),
         // bench latency / jitter
         Some(Command::Bench(crate::cli::BenchCommand::Latency(args))) => bench::latency(&args),

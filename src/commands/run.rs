@@ -12,7 +12,7 @@ use services::plan::RunPlan;
 use services::process::ServiceProgram;
 
 use super::InputError;
-use crate::cli::{DriverArg, RunArgs, SetArgs};
+use crate::cli::{DriverArg, PlanArgs, RunArgs, SetArgs};
 
 /// Runs one episode and prints its outcome and latencies.
 pub fn run(args: &RunArgs) -> Result<()> {
@@ -33,6 +33,24 @@ pub fn run(args: &RunArgs) -> Result<()> {
 pub fn up(args: &SetArgs) -> Result<()> {
     let (summary, report) = start(args, RunMode::UntilSignal)?;
     print_summary(&summary, report.as_ref());
+    Ok(())
+}
+
+/// `dodger plan`: the run plan of `args.set`, written to `args.out` or
+/// printed.
+pub fn plan(args: &PlanArgs) -> Result<()> {
+    let plan = RunPlan::resolve(set_config(&args.set)?)?;
+    match &args.out {
+        Some(path) => {
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("cannot create {}", dir.display()))?;
+            }
+            plan.write(path)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        None => println!("{}", serde_json::to_string_pretty(&plan)?),
+    }
     Ok(())
 }
 

@@ -40,7 +40,7 @@ fn installed_units_pass_systemd_analyze_verify() {
         .map(|e| e.path())
         .collect();
     files.sort();
-    assert_eq!(files.len(), 6, "{files:?}");
+    assert_eq!(files.len(), 7, "{files:?}");
     let verify = Command::new("systemd-analyze")
         .arg("verify")
         .args(&files)
@@ -62,4 +62,39 @@ fn the_installed_configuration_file_is_valid() {
         .file(&crate::support::root().join("dodger.toml"))
         .and_then(|l| l.build());
     assert!(config.is_ok(), "{config:?}");
+}
+
+#[test]
+fn dodger_plan_writes_the_plan_the_services_read_and_names_a_bad_key() {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let out = dir.path().join("run/plan.json");
+    let output = Command::new(crate::support::dodger())
+        .args(["plan", "--scenario", "scenarios/head-on.toml", "--out"])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("dodger plan runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let plan = services::plan::RunPlan::read(&out).expect("the plan reads back");
+    assert!(plan.config.lidar.scenario.is_absolute());
+    assert!(
+        plan.config
+            .lidar
+            .scenario
+            .ends_with("scenarios/head-on.toml")
+    );
+    assert!(plan.scenario.is_some());
+
+    let bad = Command::new(crate::support::dodger())
+        .args(["plan", "--set", "timing.command_timeout_ms=-5"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("dodger plan runs");
+    let message = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(bad.status.code(), Some(2), "{message}");
+    assert!(message.contains("timing.command_timeout_ms"), "{message}");
 }
