@@ -2,7 +2,10 @@
 //! "RPLIDAR Interface Protocol and Application Notes" (Shanghai Slamtec,
 //! the edition "Applied to RPLIDAR A1 & A2", rev. 1.1 of 2018-03-08, and
 //! the A3 edition of 2019, which adds the S-series models to the same
-//! packet formats) describes it.
+//! packet formats) describes it. Where the document is silent (the
+//! GET_LIDAR_CONF keys of the scan-mode table, the dense and ultra
+//! capsules) the facts are those of Slamtec's public rplidar_sdk
+//! (its command and packet declarations, `sl_lidar_cmd.h`).
 //!
 //! - A request is `0xA5, command`, and for commands with a payload
 //!   `size, payload.., checksum` (XOR of every byte before it):
@@ -11,21 +14,36 @@
 //! - A response starts with a 7-byte descriptor `0xA5 0x5A`, a 30-bit
 //!   length and 2-bit send mode (little-endian `u32`), and a data type:
 //!   [`Descriptor`]. Then the data: [`DeviceInfo`] (GET_INFO),
-//!   [`Health`] (GET_HEALTH), [`SampleRate`] (GET_SAMPLERATE), or, for a
+//!   [`Health`] (GET_HEALTH), [`SampleRate`] (GET_SAMPLERATE), a
+//!   configuration entry (GET_LIDAR_CONF, [`conf_payload`]), or, for a
 //!   scan, a stream of measurement nodes or capsules that
 //!   [`ScanDecoder`] turns into [`Sample`]s.
 //!
+//! The scan-mode table (document section "GET_LIDAR_CONF", firmware 1.24
+//! and later, and every S and C model): request 0x84 with a payload of the
+//! `u32` key, and for the per-mode keys the `u16` mode id after it; the
+//! answer (data type 0x20) repeats the key and carries the value. Keys:
+//! the number of modes (0x70, `u16`), the typical mode (0x7C, `u16`), and
+//! per mode the time per sample (0x71, `u32` in 1/256 us), the longest
+//! range (0x74, `u32` in 1/256 m), the answer data type of its scan (0x75,
+//! `u8`) and its name (0x7F, a NUL-terminated string): [`ScanMode`]. A
+//! mode is started with EXPRESS_SCAN and the mode id as working mode; a
+//! mode answered with the standard nodes (0x81) with SCAN.
+//!
 //! Scan formats decoded here: the standard scan (data type 0x81, 5-byte
-//! nodes) and the legacy express scan (data type 0x82, 84-byte capsules of
-//! 32 samples). The dense (0x85) and ultra (0x84) capsules of the newer
-//! firmware are recognised by their descriptor and refused with a clear
-//! error: use the standard scan with those (`lidar.scan_mode = "standard"`).
+//! nodes), the legacy express scan (0x82, 84-byte capsules of 32
+//! samples), the dense capsules (0x85, 84 bytes, 40 samples) and the
+//! ultra capsules (0x84, 132 bytes, 96 samples); see [`ScanFormat`] and
+//! the `scan` module's docs for the layouts.
 
 mod scan;
 
 pub use scan::{
-    CAPSULE_LEN, CAPSULE_SAMPLES, DecoderStats, NODE_LEN, Sample, ScanDecoder, ScanFormat,
-    encode_capsule, encode_node,
+    CAPSULE_LEN, CAPSULE_SAMPLES, DENSE_CAPSULE_LEN, DENSE_CAPSULE_SAMPLES, DecoderStats,
+    MAX_UNIT_LEN, NODE_LEN, Sample, ScanDecoder, ScanFormat, ULTRA_CAPSULE_CABINS,
+    ULTRA_CAPSULE_LEN, ULTRA_CAPSULE_SAMPLES, ULTRA_MAX_MM, decode_ultra_major, encode_capsule,
+    encode_dense_capsule, encode_node, encode_ultra_capsule, encode_ultra_major,
+    ultra_angle_offset_deg,
 };
 
 /// First byte of every request and response.
@@ -35,7 +53,7 @@ pub const RESPONSE_SYNC_BYTE: u8 = 0x5A;
 /// Length of a response descriptor, bytes.
 pub const DESCRIPTOR_LEN: usize = 7;
 /// Longest request [`Command::encode`] writes, bytes.
-pub const MAX_REQUEST_LEN: usize = 9;
+pub const MAX_REQUEST_LEN: usize = 10;
 /// Length of the GET_INFO data, bytes.
 pub const INFO_LEN: usize = 20;
 /// Length of the GET_HEALTH data, bytes.
@@ -55,10 +73,29 @@ pub const TYPE_SAMPLE_RATE: u8 = 0x15;
 pub const TYPE_STANDARD_SCAN: u8 = 0x81;
 /// Data type of the legacy express scan's capsules.
 pub const TYPE_EXPRESS_SCAN: u8 = 0x82;
-/// Data type of the ultra capsules (not decoded here).
+/// Data type of the ultra capsules.
 pub const TYPE_ULTRA_CAPSULES: u8 = 0x84;
-/// Data type of the dense capsules (not decoded here).
+/// Data type of the dense capsules.
 pub const TYPE_DENSE_CAPSULES: u8 = 0x85;
+/// Data type of a GET_LIDAR_CONF answer.
+pub const TYPE_LIDAR_CONF: u8 = 0x20;
+
+/// GET_LIDAR_CONF key: how many scan modes the sensor has (`u16`).
+pub const CONF_SCAN_MODE_COUNT: u32 = 0x70;
+/// GET_LIDAR_CONF key: a mode's time per sample (`u32`, 1/256 us).
+pub const CONF_SCAN_MODE_US_PER_SAMPLE: u32 = 0x71;
+/// GET_LIDAR_CONF key: a mode's longest range (`u32`, 1/256 m).
+pub const CONF_SCAN_MODE_MAX_DISTANCE: u32 = 0x74;
+/// GET_LIDAR_CONF key: the data type a mode's scan is answered with (`u8`).
+pub const CONF_SCAN_MODE_ANSWER_TYPE: u32 = 0x75;
+/// GET_LIDAR_CONF key: the mode the sensor recommends (`u16`).
+pub const CONF_SCAN_MODE_TYPICAL: u32 = 0x7C;
+/// GET_LIDAR_CONF key: a mode's name (NUL-terminated text).
+pub const CONF_SCAN_MODE_NAME: u32 = 0x7F;
+/// Longest GET_LIDAR_CONF answer read, bytes (the key and a mode name).
+pub const MAX_CONF_LEN: usize = 4 + MAX_MODE_NAME_LEN;
+/// Longest scan-mode name kept, bytes.
+pub const MAX_MODE_NAME_LEN: usize = 60;
 
 /// A request to the sensor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -82,6 +119,13 @@ pub enum Command {
     GetSampleRate,
     /// Motor duty, 0 (stopped) to 1023 (A2/A3; no response).
     SetMotorPwm(u16),
+    /// One entry of the sensor's configuration (GET_LIDAR_CONF).
+    GetLidarConf {
+        /// The key (`CONF_*`).
+        key: u32,
+        /// The scan mode the per-mode keys ask about.
+        mode: Option<u16>,
+    },
 }
 
 impl Command {
@@ -96,6 +140,7 @@ impl Command {
             Command::GetHealth => 0x52,
             Command::GetSampleRate => 0x59,
             Command::SetMotorPwm(_) => 0xF0,
+            Command::GetLidarConf { .. } => 0x84,
         }
     }
 
@@ -103,9 +148,20 @@ impl Command {
     pub fn encode(self, out: &mut [u8; MAX_REQUEST_LEN]) -> &[u8] {
         out[0] = SYNC_BYTE;
         out[1] = self.code();
+        let mut conf = [0u8; 6];
         let payload: &[u8] = match self {
             Command::ExpressScan { mode } => &[mode, 0, 0, 0, 0],
             Command::SetMotorPwm(pwm) => &pwm.to_le_bytes(),
+            Command::GetLidarConf { key, mode } => {
+                conf[..4].copy_from_slice(&key.to_le_bytes());
+                match mode {
+                    Some(mode) => {
+                        conf[4..].copy_from_slice(&mode.to_le_bytes());
+                        &conf
+                    }
+                    None => &conf[..4],
+                }
+            }
             _ => return &out[..2],
         };
         let payload_len = payload.len();
@@ -198,6 +254,15 @@ impl RequestParser {
         match (code, payload) {
             (0x82, [mode, ..]) if size == 5 => Some(Command::ExpressScan { mode: *mode }),
             (0xF0, [lo, hi]) => Some(Command::SetMotorPwm(u16::from_le_bytes([*lo, *hi]))),
+            (0x84, [a, b, c, d, rest @ ..]) if rest.is_empty() || rest.len() == 2 => {
+                Some(Command::GetLidarConf {
+                    key: u32::from_le_bytes([*a, *b, *c, *d]),
+                    mode: match rest {
+                        [lo, hi] => Some(u16::from_le_bytes([*lo, *hi])),
+                        _ => None,
+                    },
+                })
+            }
             _ => {
                 self.rejected += 1;
                 None
@@ -227,6 +292,14 @@ pub enum ResponseError {
     /// The data is shorter than its format.
     #[error("response data of {0} bytes is too short")]
     Short(usize),
+    /// A GET_LIDAR_CONF answer about another key than the one asked.
+    #[error("GET_LIDAR_CONF answered key {answered:#x}, asked for {asked:#x}")]
+    ConfKey {
+        /// The key asked for.
+        asked: u32,
+        /// The key answered.
+        answered: u32,
+    },
 }
 
 /// How many responses follow a descriptor.
@@ -526,6 +599,127 @@ impl SampleRate {
     }
 }
 
+/// The value of a GET_LIDAR_CONF answer `data` (the bytes after the
+/// repeated key), checking that it answers `key`.
+pub fn conf_payload(data: &[u8], key: u32) -> Result<&[u8], ResponseError> {
+    let [a, b, c, d, value @ ..] = data else {
+        return Err(ResponseError::Short(data.len()));
+    };
+    let answered = u32::from_le_bytes([*a, *b, *c, *d]);
+    if answered != key {
+        return Err(ResponseError::ConfKey {
+            asked: key,
+            answered,
+        });
+    }
+    Ok(value)
+}
+
+/// Reads a little-endian `u16` conf value.
+pub fn conf_u16(value: &[u8]) -> Result<u16, ResponseError> {
+    match *value {
+        [lo, hi, ..] => Ok(u16::from_le_bytes([lo, hi])),
+        _ => Err(ResponseError::Short(value.len())),
+    }
+}
+
+/// Reads a little-endian `u32` conf value.
+pub fn conf_u32(value: &[u8]) -> Result<u32, ResponseError> {
+    match *value {
+        [a, b, c, d, ..] => Ok(u32::from_le_bytes([a, b, c, d])),
+        _ => Err(ResponseError::Short(value.len())),
+    }
+}
+
+/// A scan-mode name, kept in place (no allocation), at most
+/// [`MAX_MODE_NAME_LEN`] bytes of it.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct ModeName {
+    bytes: [u8; MAX_MODE_NAME_LEN],
+    len: u8,
+}
+
+impl ModeName {
+    /// The name in `value` up to its first NUL (non-UTF-8 bytes are
+    /// replaced by `?`).
+    pub fn from_conf(value: &[u8]) -> Self {
+        let text = value.split(|&b| b == 0).next().unwrap_or_default();
+        let mut bytes = [0u8; MAX_MODE_NAME_LEN];
+        let mut len = 0;
+        for &b in text.iter().take(MAX_MODE_NAME_LEN) {
+            bytes[len] = if b.is_ascii_graphic() || b == b' ' {
+                b
+            } else {
+                b'?'
+            };
+            len += 1;
+        }
+        Self {
+            bytes,
+            len: len as u8,
+        }
+    }
+
+    /// The name.
+    pub fn as_str(&self) -> &str {
+        std::str::from_utf8(&self.bytes[..usize::from(self.len)]).unwrap_or("?")
+    }
+}
+
+impl std::fmt::Debug for ModeName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:?}", self.as_str())
+    }
+}
+
+impl std::fmt::Display for ModeName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One entry of the sensor's scan-mode table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScanMode {
+    /// The mode id (EXPRESS_SCAN's working mode).
+    pub id: u16,
+    /// Its name ("Standard", "Express", "Boost", "Sensitivity",
+    /// "DenseBoost", ...).
+    pub name: ModeName,
+    /// Time per sample, us.
+    pub us_per_sample: f32,
+    /// Longest range, m.
+    pub max_distance_m: f32,
+    /// The data type its scan is answered with.
+    pub answer_type: u8,
+}
+
+impl ScanMode {
+    /// The format of its scan, if this crate decodes it.
+    pub fn format(&self) -> Option<ScanFormat> {
+        ScanFormat::from_data_type(self.answer_type)
+    }
+
+    /// The request that starts it: SCAN for a mode of standard nodes,
+    /// else EXPRESS_SCAN in this mode.
+    pub fn command(&self) -> Command {
+        if self.answer_type == TYPE_STANDARD_SCAN {
+            Command::Scan
+        } else {
+            Command::ExpressScan {
+                mode: self.id as u8,
+            }
+        }
+    }
+}
+
+/// Whether the sensor of `info` answers GET_LIDAR_CONF: firmware 1.24 or
+/// later, or an S or C model (whose firmware numbers start again at 1.0).
+pub fn has_conf_commands(info: &DeviceInfo) -> bool {
+    let firmware = u16::from(info.firmware_major) << 8 | u16::from(info.firmware_minor);
+    firmware >= 0x0118 || matches!(info.family(), Family::C1 | Family::S1 | Family::S2)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -552,6 +746,14 @@ mod tests {
             Command::GetHealth,
             Command::GetSampleRate,
             Command::SetMotorPwm(1023),
+            Command::GetLidarConf {
+                key: CONF_SCAN_MODE_COUNT,
+                mode: None,
+            },
+            Command::GetLidarConf {
+                key: CONF_SCAN_MODE_NAME,
+                mode: Some(3),
+            },
         ] {
             let mut got = None;
             for &b in [0x00, 0x13].iter().chain(command.encode(&mut out)) {
@@ -590,5 +792,44 @@ mod tests {
         assert_eq!(info.family().motor(), MotorControl::Dtr);
         info.model = 0x61;
         assert_eq!(info.family().motor(), MotorControl::Automatic);
+    }
+
+    #[test]
+    fn a_conf_answer_is_checked_for_its_key_and_read() {
+        let mut data = CONF_SCAN_MODE_NAME.to_le_bytes().to_vec();
+        data.extend(b"DenseBoost\0");
+        let value = conf_payload(&data, CONF_SCAN_MODE_NAME).unwrap();
+        assert_eq!(ModeName::from_conf(value).as_str(), "DenseBoost");
+        assert_eq!(
+            conf_payload(&data, CONF_SCAN_MODE_COUNT),
+            Err(ResponseError::ConfKey {
+                asked: CONF_SCAN_MODE_COUNT,
+                answered: CONF_SCAN_MODE_NAME
+            })
+        );
+        assert_eq!(conf_u16(&[2, 0]), Ok(2));
+        assert_eq!(conf_u32(&[0, 1, 0, 0]), Ok(256));
+        assert!(conf_u32(&[1]).is_err());
+    }
+
+    #[test]
+    fn the_conf_commands_come_with_firmware_1_24_or_a_new_model() {
+        let mut info = DeviceInfo {
+            model: 0x28,
+            firmware_major: 1,
+            firmware_minor: 20,
+            hardware: 5,
+            serial: [0; 16],
+        };
+        assert!(!has_conf_commands(&info));
+        info.firmware_minor = 24;
+        assert!(has_conf_commands(&info));
+        info = DeviceInfo {
+            model: 0x61,
+            firmware_major: 1,
+            firmware_minor: 2,
+            ..info
+        };
+        assert!(has_conf_commands(&info));
     }
 }
