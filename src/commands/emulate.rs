@@ -29,7 +29,7 @@ use services::drivers::sim::SimWorld;
 /// The protocols `--protocol` names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ProtocolArg {
-    /// Slamtec RPLIDAR (an A2) on a pseudo-terminal.
+    /// Slamtec RPLIDAR (`--rplidar-model`) on a pseudo-terminal.
     Rplidar,
     /// Hokuyo SCIP 2.0 (`--model`) on a loopback TCP port (`--listen`) or
     /// a pseudo-terminal (`--pty-link`).
@@ -45,6 +45,20 @@ pub enum HokuyoModel {
     Urg04lx,
 }
 
+/// The RPLIDAR models `--rplidar-model` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RplidarModel {
+    /// A2, firmware 1.20: standard and legacy express scans, no scan-mode
+    /// table.
+    A2,
+    /// A3: a scan-mode table with ultra capsules (typical "Sensitivity").
+    A3,
+    /// S1: standard nodes and dense capsules (typical "DenseBoost").
+    S1,
+    /// C1: standard nodes and dense capsules (typical "Standard").
+    C1,
+}
+
 /// `dodger emulate lidar`
 #[derive(Debug, Args)]
 pub struct EmulateLidarArgs {
@@ -55,6 +69,10 @@ pub struct EmulateLidarArgs {
     /// rate).
     #[arg(long, value_enum, default_value_t = HokuyoModel::Ust10lx)]
     pub model: HokuyoModel,
+    /// The RPLIDAR model emulated: its GET_INFO, its scan-mode table and
+    /// the capsules its modes stream.
+    #[arg(long, value_enum, default_value_t = RplidarModel::A2)]
+    pub rplidar_model: RplidarModel,
     /// The scenario whose world is scanned.
     #[arg(long, value_name = "F")]
     pub scenario: PathBuf,
@@ -158,7 +176,12 @@ pub fn lidar(args: &EmulateLidarArgs) -> Result<()> {
         (None, None) => anyhow::bail!("give --pty-link PATH or --listen ADDR"),
     };
     let mut emulator: Box<dyn Emulator> = match args.protocol {
-        ProtocolArg::Rplidar => Box::new(RplidarEmulator::new(RplidarProfile::default())),
+        ProtocolArg::Rplidar => Box::new(RplidarEmulator::new(match args.rplidar_model {
+            RplidarModel::A2 => RplidarProfile::a2(),
+            RplidarModel::A3 => RplidarProfile::a3(),
+            RplidarModel::S1 => RplidarProfile::s1(),
+            RplidarModel::C1 => RplidarProfile::c1(),
+        })),
         ProtocolArg::Hokuyo => {
             let profile = match args.model {
                 HokuyoModel::Ust10lx => HokuyoProfile::ust_10lx(),

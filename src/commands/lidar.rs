@@ -68,9 +68,14 @@ pub struct ProbeArgs {
     /// The serial port's speed, baud.
     #[arg(long, value_name = "B", default_value_t = 115_200)]
     pub baud: u32,
-    /// Use the standard scan instead of the express scan.
+    /// An RPLIDAR without a scan-mode table (firmware before 1.24): use
+    /// the standard scan instead of the express scan.
     #[arg(long)]
     pub standard_scan: bool,
+    /// The RPLIDAR scan mode to run, by the name the sensor's table gives
+    /// it (default: its typical mode); the modes are listed either way.
+    #[arg(long, value_name = "NAME")]
+    pub rplidar_mode: Option<String>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -93,7 +98,13 @@ pub fn probe(args: &ProbeArgs) -> Result<()> {
         RplidarScanMode::Express
     };
     let started = std::time::Instant::now();
-    let report = services::drivers::rplidar::probe(port, args.baud, mode, PROBE_TIMEOUT_MS)?;
+    let report = services::drivers::rplidar::probe(
+        port,
+        args.baud,
+        mode,
+        args.rplidar_mode.as_deref(),
+        PROBE_TIMEOUT_MS,
+    )?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
@@ -107,9 +118,29 @@ pub fn probe(args: &ProbeArgs) -> Result<()> {
     println!("serial number   {}", report.serial_number);
     println!("health          {}", report.health);
     println!(
-        "scan            {} ({} samples a revolution)",
-        report.scan_format, report.samples
+        "scan            mode {:?}, {} ({} samples a revolution)",
+        report.scan_mode, report.scan_format, report.samples
     );
+    println!(
+        "scan modes      {}",
+        if report.scan_mode_table {
+            "the sensor's table"
+        } else {
+            "none reported (firmware before 1.24): the standard and express scans"
+        }
+    );
+    for m in &report.scan_modes {
+        println!(
+            "  {:>2} {:<14} answer {:#04x} {:<9} {:>7.2} us/sample, max {:>5.1} m{}",
+            m.id,
+            m.name,
+            m.answer_type,
+            m.format.as_deref().unwrap_or("(not decoded)"),
+            m.us_per_sample,
+            m.max_distance_m,
+            if m.typical { ", typical" } else { "" }
+        );
+    }
     print_scan_lines!(report, started);
     Ok(())
 }

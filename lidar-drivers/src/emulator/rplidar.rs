@@ -15,13 +15,13 @@
 use super::{Emulator, ScanFrame};
 use crate::grid::beam_to_clockwise_deg;
 use crate::rplidar::{
-    CAPSULE_SAMPLES, CONF_SCAN_MODE_ANSWER_TYPE, CONF_SCAN_MODE_COUNT,
-    CONF_SCAN_MODE_MAX_DISTANCE, CONF_SCAN_MODE_NAME, CONF_SCAN_MODE_TYPICAL,
-    CONF_SCAN_MODE_US_PER_SAMPLE, Command, DENSE_CAPSULE_SAMPLES, Descriptor, DeviceInfo, Family,
-    Health, HealthStatus, RequestParser, SampleRate, ScanFormat, SendMode, TYPE_EXPRESS_SCAN,
-    TYPE_HEALTH, TYPE_INFO, TYPE_LIDAR_CONF, TYPE_SAMPLE_RATE, TYPE_STANDARD_SCAN,
-    ULTRA_CAPSULE_SAMPLES, encode_capsule, encode_dense_capsule, encode_node,
-    encode_ultra_capsule, has_conf_commands, ultra_angle_offset_deg,
+    CAPSULE_SAMPLES, CONF_SCAN_MODE_ANSWER_TYPE, CONF_SCAN_MODE_COUNT, CONF_SCAN_MODE_MAX_DISTANCE,
+    CONF_SCAN_MODE_NAME, CONF_SCAN_MODE_TYPICAL, CONF_SCAN_MODE_US_PER_SAMPLE, Command,
+    DENSE_CAPSULE_SAMPLES, Descriptor, DeviceInfo, Family, Health, HealthStatus, RequestParser,
+    SampleRate, ScanFormat, SendMode, TYPE_EXPRESS_SCAN, TYPE_HEALTH, TYPE_INFO, TYPE_LIDAR_CONF,
+    TYPE_SAMPLE_RATE, TYPE_STANDARD_SCAN, ULTRA_CAPSULE_SAMPLES, encode_capsule,
+    encode_dense_capsule, encode_node, encode_ultra_capsule, has_conf_commands,
+    ultra_angle_offset_deg,
 };
 
 /// Most bytes held for a host that does not read.
@@ -39,6 +39,28 @@ pub struct EmulatedMode {
     pub max_distance_m: f32,
 }
 
+/// Damage done to the scan stream (tests of the host's resynchronisation):
+/// one unit (node or capsule) in every `every_units` goes out damaged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StreamDamage {
+    /// How often, in units sent (at least 2).
+    pub every_units: u32,
+    /// What is done to it.
+    pub kind: DamageKind,
+}
+
+/// What [`StreamDamage`] does to a unit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DamageKind {
+    /// Three bytes of line noise before it (sync-like values among them).
+    Garbage,
+    /// Its middle byte lost.
+    DroppedByte,
+    /// A bit of its middle byte flipped: a capsule's checksum no longer
+    /// holds (a standard node, which has none, moves to another angle).
+    FlippedBit,
+}
+
 /// What the emulated sensor is.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RplidarProfile {
@@ -51,6 +73,8 @@ pub struct RplidarProfile {
     pub modes: Vec<EmulatedMode>,
     /// The typical mode's id.
     pub typical_mode: u16,
+    /// Damage done to the scan stream, if any.
+    pub damage: Option<StreamDamage>,
 }
 
 impl Default for RplidarProfile {
@@ -88,6 +112,7 @@ impl RplidarProfile {
             health: GOOD,
             modes: Vec::new(),
             typical_mode: 0,
+            damage: None,
         }
     }
 
@@ -111,6 +136,7 @@ impl RplidarProfile {
                 mode("Stability", 0x84, 25.0),
             ],
             typical_mode: 3,
+            damage: None,
         }
     }
 
@@ -128,6 +154,7 @@ impl RplidarProfile {
             health: GOOD,
             modes: vec![mode("Standard", 0x81, 40.0), mode("DenseBoost", 0x85, 40.0)],
             typical_mode: 1,
+            damage: None,
         }
     }
 
@@ -145,7 +172,14 @@ impl RplidarProfile {
             health: GOOD,
             modes: vec![mode("Standard", 0x81, 12.0), mode("DenseBoost", 0x85, 12.0)],
             typical_mode: 0,
+            damage: None,
         }
+    }
+
+    /// This profile with `damage` done to its scan stream.
+    pub fn damaged(mut self, damage: StreamDamage) -> Self {
+        self.damage = Some(damage);
+        self
     }
 
     fn answers_conf(&self) -> bool {
@@ -173,6 +207,8 @@ pub struct RplidarEmulator {
     carry_angle_deg: f32,
     /// The angle of the last capsule sample pushed.
     next_angle_deg: f32,
+    /// Units sent since the scan started (for the damage).
+    units_sent: u64,
     sample_us: u16,
 }
 
@@ -192,6 +228,7 @@ impl RplidarEmulator {
             carry_mm: Vec::with_capacity(ULTRA_CAPSULE_SAMPLES + 1),
             carry_angle_deg: 0.0,
             next_angle_deg: 0.0,
+            units_sent: 0,
             sample_us: 139,
         }
     }
@@ -273,6 +310,7 @@ impl RplidarEmulator {
 
     fn start_scan(&mut self, answer_type: u8) {
         self.stop_scan();
+        self.units_sent = 0;
         let format = ScanFormat::from_data_type(answer_type);
         let len = format.map_or(0, ScanFormat::unit_len);
         self.respond(answer_type, SendMode::Multiple, &[], len);
@@ -323,6 +361,32 @@ impl RplidarEmulator {
         self.respond(TYPE_LIDAR_CONF, SendMode::Single, &data[..4 + len], 4 + len);
     }
 
+    /// Queues one unit of the scan, damaged as the profile says.
+    fn send_unit(&mut self, unit: &[u8]) {
+        self.units_sent += 1;
+        let damage = self
+            .profile
+            .damage
+            .filter(|d| self.units_sent % u64::from(d.every_units.max(2)) == 0);
+        let middle = unit.len() / 2;
+        match damage.map(|d| d.kind) {
+            None => self.revolution.extend_from_slice(unit),
+            Some(DamageKind::Garbage) => {
+                self.revolution.extend_from_slice(&[0xA5, 0x13, 0x5A]);
+                self.revolution.extend_from_slice(unit);
+            }
+            Some(DamageKind::DroppedByte) => {
+                self.revolution.extend_from_slice(&unit[..middle]);
+                self.revolution.extend_from_slice(&unit[middle + 1..]);
+            }
+            Some(DamageKind::FlippedBit) => {
+                self.revolution.extend_from_slice(&unit[..middle]);
+                self.revolution.push(unit[middle] ^ 0x10);
+                self.revolution.extend_from_slice(&unit[middle + 1..]);
+            }
+        }
+    }
+
     /// Adds one capsule sample at `angle_deg`, sending the capsule it
     /// completes.
     fn push_capsule_sample(&mut self, format: ScanFormat, angle_deg: f32, mm: f32) {
@@ -352,21 +416,18 @@ impl RplidarEmulator {
             ScanFormat::Express => {
                 let mut d = [0u16; CAPSULE_SAMPLES];
                 d.copy_from_slice(&self.carry_mm[..samples]);
-                self.revolution
-                    .extend_from_slice(&encode_capsule(angle, false, &d));
+                self.send_unit(&encode_capsule(angle, false, &d));
             }
             ScanFormat::Dense => {
                 let mut d = [0u16; DENSE_CAPSULE_SAMPLES];
                 d.copy_from_slice(&self.carry_mm[..samples]);
-                self.revolution
-                    .extend_from_slice(&encode_dense_capsule(angle, false, &d));
+                self.send_unit(&encode_dense_capsule(angle, false, &d));
             }
             ScanFormat::Ultra => {
                 let mut d = [0u16; ULTRA_CAPSULE_SAMPLES];
                 d.copy_from_slice(&self.carry_mm[..samples]);
                 let next = self.carry_mm[samples];
-                self.revolution
-                    .extend_from_slice(&encode_ultra_capsule(angle, false, &d, next));
+                self.send_unit(&encode_ultra_capsule(angle, false, &d, next));
             }
         }
         self.carry_mm.drain(..samples);
@@ -456,8 +517,7 @@ impl Emulator for RplidarEmulator {
                 ScanFormat::Standard => {
                     let mm = range_mm(i);
                     let quality = if mm > 0.0 { 47 } else { 0 };
-                    self.revolution
-                        .extend_from_slice(&encode_node(angle, mm, quality, k == 0));
+                    self.send_unit(&encode_node(angle, mm, quality, k == 0));
                 }
                 ScanFormat::Express | ScanFormat::Dense => {
                     self.next_angle_deg = angle;

@@ -708,7 +708,9 @@ mod tests {
 
     #[test]
     fn the_ultra_scale_is_exact_in_its_steps_and_nearest_between_them() {
-        for mm in [0u32, 1, 511, 512, 514, 2046, 2048, 4092, 4096, 16376, 16384, 28656] {
+        for mm in [
+            0u32, 1, 511, 512, 514, 2046, 2048, 4092, 4096, 16376, 16384, 28656,
+        ] {
             let (back, _) = decode_ultra_major(encode_ultra_major(mm));
             assert_eq!(back, mm, "{mm}");
         }
@@ -725,7 +727,12 @@ mod tests {
             let distances: [u16; ULTRA_CAPSULE_SAMPLES] =
                 std::array::from_fn(|k| mm(c * ULTRA_CAPSULE_SAMPLES + k));
             let next = mm((c + 1) * ULTRA_CAPSULE_SAMPLES);
-            bytes.extend(encode_ultra_capsule(c as f32 * 96.0, false, &distances, next));
+            bytes.extend(encode_ultra_capsule(
+                c as f32 * 96.0,
+                false,
+                &distances,
+                next,
+            ));
         }
         bytes
     }
@@ -754,7 +761,10 @@ mod tests {
                 continue;
             }
             let step = if want < 2048.0 { 2.0 } else { 8.0 };
-            assert!((s.distance_mm - want).abs() <= step, "{k}: {s:?} want {want}");
+            assert!(
+                (s.distance_mm - want).abs() <= step,
+                "{k}: {s:?} want {want}"
+            );
             let raw = k as f32;
             let expected = (raw - ultra_angle_offset_deg(s.distance_mm)).rem_euclid(360.0);
             assert!((s.angle_deg - expected).abs() < 1e-2, "{k}: {s:?}");

@@ -80,8 +80,15 @@ pub struct LidarConfig {
     /// The serial port's speed, baud (RPLIDAR A1/A2: 115200, A3/S1:
     /// 256000, C1: 460800, S2: 1000000).
     pub baud: u32,
-    /// The scan an RPLIDAR runs.
+    /// The scan an RPLIDAR without a scan-mode table runs (firmware before
+    /// 1.24); one with a table runs its typical mode or `rplidar_mode`.
     pub scan_mode: RplidarScanMode,
+    /// The RPLIDAR scan mode to run, by the name the sensor's scan-mode
+    /// table gives it ("Standard", "Express", "Boost", "Sensitivity",
+    /// "DenseBoost", ...; `dodger lidar probe --driver rplidar` lists
+    /// them); unset: the sensor's typical mode. A name the sensor does not
+    /// report is an error at start naming the modes it does.
+    pub rplidar_mode: Option<String>,
     /// A network sensor's address, `host:port` (Hokuyo UST/UTM:
     /// "192.168.0.10:10940").
     pub address: Option<String>,
@@ -118,6 +125,7 @@ impl Default for LidarConfig {
             port: None,
             baud: 115_200,
             scan_mode: RplidarScanMode::Express,
+            rplidar_mode: None,
             address: None,
             scip_command: ScipCommand::Md,
             mount: [0.0; 3],
@@ -181,6 +189,16 @@ impl LidarConfig {
                 }
                 _ => {}
             }
+        }
+        if let Some(name) = &lidar.rplidar_mode
+            && (name.trim().is_empty() || name.len() > lidar_drivers::rplidar::MAX_MODE_NAME_LEN)
+        {
+            return Err(InvalidValue::new(
+                "lidar.",
+                "rplidar_mode",
+                format!("{name:?}"),
+                "the name of one of the sensor's scan modes (\"DenseBoost\", \"Sensitivity\", ...), or unset for its typical mode",
+            ));
         }
         check_range("lidar.", "baud", lidar.baud, 1200, 4_000_000)?;
         let [x, y, yaw] = lidar.mount;

@@ -4,15 +4,25 @@
 //!
 //! Connection: STOP, then RESET (and its banner discarded), GET_INFO,
 //! GET_HEALTH (an error status is a start failure naming the error code),
-//! GET_SAMPLERATE, the motor started as the family needs (A1: DTR cleared;
-//! A2/A3: MOTOR_PWM), and the scan of `lidar.scan_mode`.
+//! GET_SAMPLERATE, the scan-mode table (GET_LIDAR_CONF: the mode count,
+//! the typical mode, and each mode's time per sample, longest range,
+//! answer type and name; firmware 1.24 and later and the S and C models,
+//! "RPLIDAR Interface Protocol and Application Notes", section
+//! "GET_LIDAR_CONF"), the motor started as the family needs (A1: DTR
+//! cleared; A2/A3: MOTOR_PWM), and the scan of the mode chosen: the one
+//! `lidar.rplidar_mode` names, else the sensor's typical mode (a name the
+//! table lacks is a start failure listing the names it has). A sensor
+//! without the table has the two modes of its firmware, "Standard" and
+//! "Express", and runs the one `lidar.scan_mode` says. The mode's scan is
+//! decoded as its answer type says: standard nodes, legacy express,
+//! dense or ultra capsules.
 //!
 //! Stamps: a revolution's scan is stamped with the time its first sample
 //! was measured: the arrival time of the read that completed it, less the
 //! transfer time of the last unit at the line's baud rate, less the
 //! samples measured since (the revolution's own, those after it in the
-//! read, and for express capsules the capsule held back for its angles)
-//! times the sensor's time per sample.
+//! read, and for capsules the capsule held back for its angles) times the
+//! mode's time per sample.
 //!
 //! Faults: a device that sends no whole scan within
 //! `timing.input_deadline_scans` scan periods (3 s right after connecting,
@@ -26,10 +36,13 @@ use std::path::{Path, PathBuf};
 use ipc_types::{LaserScan, MAX_BEAMS};
 use lidar_drivers::grid::{BeamMasks, RevolutionGrid};
 use lidar_drivers::rplidar::{
-    Command, DESCRIPTOR_LEN, Descriptor, DeviceInfo, Family, HEALTH_LEN, Health, HealthStatus,
-    INFO_LEN, MAX_REQUEST_LEN, MotorControl, SAMPLE_RATE_LEN, SampleRate, ScanDecoder, ScanFormat,
-    TYPE_DENSE_CAPSULES, TYPE_EXPRESS_SCAN, TYPE_HEALTH, TYPE_INFO, TYPE_SAMPLE_RATE,
-    TYPE_STANDARD_SCAN, TYPE_ULTRA_CAPSULES,
+    CONF_SCAN_MODE_ANSWER_TYPE, CONF_SCAN_MODE_COUNT, CONF_SCAN_MODE_MAX_DISTANCE,
+    CONF_SCAN_MODE_NAME, CONF_SCAN_MODE_TYPICAL, CONF_SCAN_MODE_US_PER_SAMPLE, Command,
+    DESCRIPTOR_LEN, Descriptor, DeviceInfo, Family, HEALTH_LEN, Health, HealthStatus, INFO_LEN,
+    MAX_CONF_LEN, MAX_REQUEST_LEN, ModeName, MotorControl, ResponseError, SAMPLE_RATE_LEN,
+    SampleRate, ScanDecoder, ScanFormat, ScanMode, TYPE_EXPRESS_SCAN, TYPE_HEALTH, TYPE_INFO,
+    TYPE_LIDAR_CONF, TYPE_SAMPLE_RATE, TYPE_STANDARD_SCAN, conf_payload, conf_u16, conf_u32,
+    has_conf_commands,
 };
 
 use super::link::{Link, LinkError};
@@ -50,6 +63,8 @@ const FIRST_SCAN_TIMEOUT_NS: u64 = 3_000_000_000;
 const READ_LEN: usize = 4096;
 /// Wait for one answer of the handshake, ns.
 const ANSWER_TIMEOUT_NS: u64 = 500_000_000;
+/// Most scan modes read from the table (the models have two to five).
+const MAX_SCAN_MODES: u16 = 32;
 
 /// Why an RPLIDAR could not be brought up.
 #[derive(Debug, thiserror::Error)]
@@ -80,22 +95,36 @@ pub enum RplidarError {
         /// The sensor's error code.
         error_code: u16,
     },
-    /// The sensor streams a capsule format this driver does not decode.
+    /// The scan mode chosen streams a format this driver does not decode.
     #[error(
-        "RPLIDAR on {port} answers the express scan with data type {data_type:#04x} ({name}), which this driver does not decode: set lidar.scan_mode = \"standard\""
+        "RPLIDAR on {port}: scan mode \"{mode}\" answers with data type {data_type:#04x}, which this driver does not decode: set lidar.rplidar_mode to one of {decodable}"
     )]
     UnsupportedFormat {
         /// The serial port.
         port: String,
-        /// The data type received.
+        /// The mode's name.
+        mode: String,
+        /// The data type it answers with.
         data_type: u8,
-        /// Its name.
-        name: &'static str,
+        /// The sensor's modes this driver decodes, quoted.
+        decodable: String,
+    },
+    /// `lidar.rplidar_mode` names no mode of the sensor's table.
+    #[error(
+        "configuration: lidar.rplidar_mode = {value:?} is not a scan mode of the RPLIDAR on {port}; allowed values, as the sensor reports them: {allowed}"
+    )]
+    UnknownScanMode {
+        /// The serial port.
+        port: String,
+        /// The name asked for.
+        value: String,
+        /// The sensor's mode names, quoted.
+        allowed: String,
     },
 }
 
 /// What the handshake learned.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RplidarReport {
     /// GET_INFO.
     pub info: DeviceInfo,
@@ -103,22 +132,44 @@ pub struct RplidarReport {
     pub health: Health,
     /// GET_SAMPLERATE, if the firmware answers it.
     pub sample_rate: Option<SampleRate>,
-    /// The scan running.
+    /// The sensor's scan modes: its table, or for firmware without one the
+    /// standard and legacy express scans as modes 0 and 1.
+    pub modes: Vec<ScanMode>,
+    /// Whether `modes` is the sensor's own table.
+    pub has_mode_table: bool,
+    /// The typical mode's id (the table's, or the one `lidar.scan_mode`
+    /// picks for a sensor without one).
+    pub typical_mode: u16,
+    /// The mode running.
+    pub mode: ScanMode,
+    /// The scan format running.
     pub format: ScanFormat,
 }
 
 impl RplidarReport {
-    /// Time per sample of the scan running, ns (the standard scan's nominal
-    /// 500 us, the express scan's 250 us when the firmware does not say).
+    /// Time per sample of the scan running, ns.
     pub fn sample_ns(&self) -> u64 {
-        let us = match (self.format, self.sample_rate) {
-            (ScanFormat::Standard, Some(r)) => r.standard_us,
-            (ScanFormat::Express, Some(r)) => r.express_us,
-            (ScanFormat::Standard, None) => 500,
-            (ScanFormat::Express, None) => 250,
-        };
-        u64::from(us.max(1)) * 1000
+        ((f64::from(self.mode.us_per_sample) * 1000.0) as u64).max(1000)
     }
+
+    /// The longest range of the scan running, m: the mode's, else the
+    /// family's datasheet figure.
+    pub fn range_max_m(&self) -> f32 {
+        if self.mode.max_distance_m > 0.0 {
+            self.mode.max_distance_m
+        } else {
+            self.info.family().range_max_m()
+        }
+    }
+}
+
+/// The modes' names, quoted and comma-separated (for messages).
+fn quoted_names<'a>(modes: impl IntoIterator<Item = &'a ScanMode>) -> String {
+    modes
+        .into_iter()
+        .map(|m| format!("{:?}", m.name.as_str()))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// A connected, scanning RPLIDAR.
@@ -162,8 +213,15 @@ impl SessionDevice for RplidarDevice {
 }
 
 impl RplidarDevice {
-    /// Opens `port`, runs the handshake and starts the scan of `mode`.
-    pub fn connect(port: &Path, baud: u32, mode: RplidarScanMode) -> Result<Self, RplidarError> {
+    /// Opens `port`, runs the handshake and starts the scan mode named
+    /// `wanted` (else the typical one; `legacy` for a sensor without a
+    /// scan-mode table).
+    pub fn connect(
+        port: &Path,
+        baud: u32,
+        legacy: RplidarScanMode,
+        wanted: Option<&str>,
+    ) -> Result<Self, RplidarError> {
         let name = port.display().to_string();
         let link_error = |reason| RplidarError::Link {
             port: name.clone(),
@@ -234,37 +292,72 @@ impl RplidarDevice {
             Err(e) => return Err(link_error(e)),
         };
 
+        let (modes, has_mode_table, typical_mode) = if has_conf_commands(&info) {
+            let (modes, typical) = read_mode_table(&mut link).map_err(|e| match e {
+                TableError::Link(reason) => link_error(reason),
+                TableError::Protocol(reason) => protocol_error(reason),
+            })?;
+            (modes, true, typical)
+        } else {
+            let standard_us = sample_rate.map_or(500, |r| r.standard_us);
+            let express_us = sample_rate.map_or(250, |r| r.express_us);
+            let legacy_mode = |id, name: &[u8], us: u16, answer_type| ScanMode {
+                id,
+                name: ModeName::from_conf(name),
+                us_per_sample: f32::from(us.max(1)),
+                max_distance_m: info.family().range_max_m(),
+                answer_type,
+            };
+            let modes = vec![
+                legacy_mode(0, b"Standard", standard_us, TYPE_STANDARD_SCAN),
+                legacy_mode(1, b"Express", express_us, TYPE_EXPRESS_SCAN),
+            ];
+            let typical = match legacy {
+                RplidarScanMode::Standard => 0,
+                RplidarScanMode::Express => 1,
+            };
+            (modes, false, typical)
+        };
+        let chosen = match wanted {
+            Some(asked) => modes
+                .iter()
+                .find(|m| m.name.as_str().eq_ignore_ascii_case(asked.trim())),
+            None => modes
+                .iter()
+                .find(|m| m.id == typical_mode)
+                .or(modes.first()),
+        };
+        let Some(&mode) = chosen else {
+            return Err(RplidarError::UnknownScanMode {
+                port: name,
+                value: wanted.unwrap_or_default().to_string(),
+                allowed: quoted_names(&modes),
+            });
+        };
+        let Some(format) = mode.format() else {
+            return Err(RplidarError::UnsupportedFormat {
+                port: name,
+                mode: mode.name.to_string(),
+                data_type: mode.answer_type,
+                decodable: quoted_names(modes.iter().filter(|m| m.format().is_some())),
+            });
+        };
+
         let family = info.family();
         start_motor(&mut link, family).map_err(link_error)?;
-        let command = match mode {
-            RplidarScanMode::Standard => Command::Scan,
-            RplidarScanMode::Express => Command::ExpressScan { mode: 0 },
+        let command = match (has_mode_table, format) {
+            // Firmware without the table knows one express mode, 0.
+            (false, ScanFormat::Express) => Command::ExpressScan { mode: 0 },
+            _ => mode.command(),
         };
         let descriptor = exchange(&mut link, command, "the scan request").map_err(link_error)?;
-        let format = match descriptor.data_type {
-            TYPE_STANDARD_SCAN => ScanFormat::Standard,
-            TYPE_EXPRESS_SCAN => ScanFormat::Express,
-            t @ (TYPE_ULTRA_CAPSULES | TYPE_DENSE_CAPSULES) => {
-                return Err(RplidarError::UnsupportedFormat {
-                    port: name,
-                    data_type: t,
-                    name: if t == TYPE_DENSE_CAPSULES {
-                        "dense capsules"
-                    } else {
-                        "ultra capsules"
-                    },
-                });
-            }
-            t => {
-                return Err(protocol_error(
-                    lidar_drivers::rplidar::ResponseError::Unexpected {
-                        found_type: t,
-                        found_len: descriptor.len,
-                        expected_type: TYPE_STANDARD_SCAN,
-                    },
-                ));
-            }
-        };
+        if descriptor.data_type != mode.answer_type {
+            return Err(protocol_error(ResponseError::Unexpected {
+                found_type: descriptor.data_type,
+                found_len: descriptor.len,
+                expected_type: mode.answer_type,
+            }));
+        }
         Ok(Self {
             link,
             port: name,
@@ -272,6 +365,10 @@ impl RplidarDevice {
                 info,
                 health,
                 sample_rate,
+                modes,
+                has_mode_table,
+                typical_mode,
+                mode,
                 format,
             },
             decoder: ScanDecoder::new(format),
@@ -325,6 +422,87 @@ fn exchange(
     Descriptor::parse(&bytes).map_err(|e| LinkError::Closed(e.to_string()))
 }
 
+/// Why the scan-mode table could not be read.
+enum TableError {
+    Link(LinkError),
+    Protocol(ResponseError),
+}
+
+impl From<LinkError> for TableError {
+    fn from(e: LinkError) -> Self {
+        Self::Link(e)
+    }
+}
+
+impl From<ResponseError> for TableError {
+    fn from(e: ResponseError) -> Self {
+        Self::Protocol(e)
+    }
+}
+
+/// Asks GET_LIDAR_CONF for `key` (of `mode`); the value's bytes go into
+/// `value`, their count is returned.
+fn conf(
+    link: &mut Link,
+    key: u32,
+    mode: Option<u16>,
+    value: &mut [u8; MAX_CONF_LEN],
+) -> Result<usize, TableError> {
+    let descriptor = exchange(link, Command::GetLidarConf { key, mode }, "GET_LIDAR_CONF")?;
+    if descriptor.data_type != TYPE_LIDAR_CONF || descriptor.len < 4 {
+        return Err(ResponseError::Unexpected {
+            found_type: descriptor.data_type,
+            found_len: descriptor.len,
+            expected_type: TYPE_LIDAR_CONF,
+        }
+        .into());
+    }
+    let deadline = monotonic_ns() + ANSWER_TIMEOUT_NS;
+    let mut data = [0u8; MAX_CONF_LEN];
+    let len = descriptor.len as usize;
+    let kept = len.min(MAX_CONF_LEN);
+    link.read_exact(&mut data[..kept], deadline, "GET_LIDAR_CONF data")?;
+    // A longer answer (a long name) is read to its end and cut.
+    let mut rest = len - kept;
+    let mut scratch = [0u8; 64];
+    while rest > 0 {
+        let n = rest.min(scratch.len());
+        link.read_exact(&mut scratch[..n], deadline, "GET_LIDAR_CONF data")?;
+        rest -= n;
+    }
+    let payload = conf_payload(&data[..kept], key)?;
+    value[..payload.len()].copy_from_slice(payload);
+    Ok(payload.len())
+}
+
+/// Reads the scan-mode table: every mode's entries, and the typical
+/// mode's id.
+fn read_mode_table(link: &mut Link) -> Result<(Vec<ScanMode>, u16), TableError> {
+    let mut value = [0u8; MAX_CONF_LEN];
+    let n = conf(link, CONF_SCAN_MODE_COUNT, None, &mut value)?;
+    let count = conf_u16(&value[..n])?.min(MAX_SCAN_MODES);
+    let n = conf(link, CONF_SCAN_MODE_TYPICAL, None, &mut value)?;
+    let typical = conf_u16(&value[..n])?;
+    let mut modes = Vec::with_capacity(usize::from(count));
+    for id in 0..count {
+        let n = conf(link, CONF_SCAN_MODE_US_PER_SAMPLE, Some(id), &mut value)?;
+        let us_per_sample = conf_u32(&value[..n])? as f32 / 256.0;
+        let n = conf(link, CONF_SCAN_MODE_MAX_DISTANCE, Some(id), &mut value)?;
+        let max_distance_m = conf_u32(&value[..n])? as f32 / 256.0;
+        let n = conf(link, CONF_SCAN_MODE_ANSWER_TYPE, Some(id), &mut value)?;
+        let answer_type = *value[..n].first().ok_or(ResponseError::Short(n))?;
+        let n = conf(link, CONF_SCAN_MODE_NAME, Some(id), &mut value)?;
+        modes.push(ScanMode {
+            id,
+            name: ModeName::from_conf(&value[..n]),
+            us_per_sample,
+            max_distance_m,
+            answer_type,
+        });
+    }
+    Ok((modes, typical))
+}
+
 fn start_motor(link: &mut Link, family: Family) -> Result<(), LinkError> {
     // The A-series adapters run the motor while DTR is clear; a
     // pseudo-terminal has no DTR, which is no fault.
@@ -351,6 +529,7 @@ pub struct RplidarSensor {
     port: PathBuf,
     baud: u32,
     mode: RplidarScanMode,
+    wanted: Option<String>,
     mount: [f64; 3],
     excluded: Vec<bool>,
     grid: RevolutionGrid,
@@ -362,7 +541,12 @@ impl RplidarDriver {
     /// `stall_scans`: scan periods without a scan that count as a stall.
     pub fn new(config: &LidarConfig, stall_scans: f64) -> Result<Self, RplidarError> {
         let port = config.port.clone().unwrap_or_default();
-        let device = RplidarDevice::connect(&port, config.baud, config.scan_mode)?;
+        let device = RplidarDevice::connect(
+            &port,
+            config.baud,
+            config.scan_mode,
+            config.rplidar_mode.as_deref(),
+        )?;
         let r = device.report();
         tracing::info!(
             port = %port.display(),
@@ -371,7 +555,8 @@ impl RplidarDriver {
             firmware = format!("{}.{:02}", r.info.firmware_major, r.info.firmware_minor),
             serial = %r.info.serial_hex(),
             health = %r.health,
-            format = ?r.format,
+            scan_mode = %r.mode.name,
+            format = r.format.name(),
             "RPLIDAR connected"
         );
         let grid = RevolutionGrid::new(BEAMS);
@@ -392,6 +577,7 @@ impl RplidarDriver {
             port,
             baud: config.baud,
             mode: config.scan_mode,
+            wanted: config.rplidar_mode.clone(),
             mount: config.mount,
             excluded,
             grid,
@@ -405,7 +591,7 @@ impl Sensor for RplidarSensor {
     type Error = RplidarError;
 
     fn connect(&self) -> Result<RplidarDevice, RplidarError> {
-        RplidarDevice::connect(&self.port, self.baud, self.mode)
+        RplidarDevice::connect(&self.port, self.baud, self.mode, self.wanted.as_deref())
     }
 
     fn reconnected(&mut self, _device: &RplidarDevice) {
@@ -477,12 +663,14 @@ fn publish(
         ..
     } = arrived;
     let sample_ns = device.report().sample_ns();
-    let held_back = match device.report().format {
-        ScanFormat::Express => lidar_drivers::rplidar::CAPSULE_SAMPLES as u64,
-        ScanFormat::Standard => 0,
+    let format = device.report().format;
+    let held_back = if format.is_capsule() {
+        format.unit_samples() as u64
+    } else {
+        0
     };
     let transfer_ns = device.unit_transfer_ns();
-    let range_max_m = device.report().info.family().range_max_m();
+    let range_max_m = device.report().range_max_m();
     let increment = grid.increment_rad() as f32;
     let angle_min = grid.angle_min_rad() as f32;
     let Some((ranges, samples)) = grid.take_finished() else {
@@ -538,8 +726,15 @@ pub struct ProbeReport {
     pub serial_number: String,
     /// GET_HEALTH, as text.
     pub health: String,
-    /// The scan format running.
+    /// The scan format running ("standard", "express", "dense", "ultra").
     pub scan_format: String,
+    /// The scan mode running, by the sensor's name for it.
+    pub scan_mode: String,
+    /// Whether the modes are the sensor's own table (firmware 1.24 and
+    /// later, S and C models) rather than the two scans of older firmware.
+    pub scan_mode_table: bool,
+    /// The sensor's scan modes.
+    pub scan_modes: Vec<ProbeScanMode>,
     /// Beams of the published scan.
     pub beams: usize,
     /// Samples in the revolution summarised.
@@ -556,16 +751,39 @@ pub struct ProbeReport {
     pub checksum_errors: u64,
 }
 
-/// Connects to the RPLIDAR on `port`, reads two whole revolutions and
-/// reports; gives up with an error after about `timeout_ms`.
+/// One scan mode in [`ProbeReport`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ProbeScanMode {
+    /// The mode id.
+    pub id: u16,
+    /// The sensor's name for it.
+    pub name: String,
+    /// The data type its scan is answered with.
+    pub answer_type: u8,
+    /// The format that is ("standard", "express", "dense", "ultra"), or
+    /// none for one this driver does not decode.
+    pub format: Option<String>,
+    /// Time per sample, us.
+    pub us_per_sample: f32,
+    /// Longest range, m.
+    pub max_distance_m: f32,
+    /// The sensor's typical mode.
+    pub typical: bool,
+}
+
+/// Connects to the RPLIDAR on `port`, runs the scan mode named `wanted`
+/// (else the typical one; `legacy` without a table), reads two whole
+/// revolutions and reports; gives up with an error after about
+/// `timeout_ms`.
 pub fn probe(
     port: &Path,
     baud: u32,
-    mode: RplidarScanMode,
+    legacy: RplidarScanMode,
+    wanted: Option<&str>,
     timeout_ms: u64,
 ) -> Result<ProbeReport, RplidarError> {
     let deadline = monotonic_ns() + timeout_ms * 1_000_000;
-    let mut device = RplidarDevice::connect(port, baud, mode)?;
+    let mut device = RplidarDevice::connect(port, baud, legacy, wanted)?;
     let mut grid = RevolutionGrid::new(BEAMS);
     let mut buf = [0u8; 4096];
     let mut boundaries: Vec<u64> = Vec::new();
@@ -604,7 +822,7 @@ pub fn probe(
     let (samples, valid_beams, min_range_m, max_range_m) = summary.unwrap_or_default();
     let period_ns =
         boundaries[boundaries.len() - 1].saturating_sub(boundaries[boundaries.len() - 2]);
-    let report = *device.report();
+    let report = device.report().clone();
     let checksum_errors = device.decoder_stats().checksum_errors;
     device.stop();
     Ok(ProbeReport {
@@ -618,7 +836,22 @@ pub fn probe(
         hardware: report.info.hardware,
         serial_number: report.info.serial_hex(),
         health: report.health.to_string(),
-        scan_format: format!("{:?}", report.format).to_lowercase(),
+        scan_format: report.format.name().to_string(),
+        scan_mode: report.mode.name.to_string(),
+        scan_mode_table: report.has_mode_table,
+        scan_modes: report
+            .modes
+            .iter()
+            .map(|m| ProbeScanMode {
+                id: m.id,
+                name: m.name.to_string(),
+                answer_type: m.answer_type,
+                format: m.format().map(|f| f.name().to_string()),
+                us_per_sample: m.us_per_sample,
+                max_distance_m: m.max_distance_m,
+                typical: m.id == report.typical_mode,
+            })
+            .collect(),
         beams: BEAMS,
         samples,
         rate_hz: if period_ns > 0 {

@@ -9,7 +9,8 @@
 //!   emulated board on a pty;
 //! - a lidar driver's per-scan path (bytes read, decoded and checked,
 //!   binned, published) while the emulated sensor streams: the RPLIDAR in
-//!   both scan formats, the Hokuyo's MD and ME over TCP and MS over a
+//!   every scan format (standard, legacy express, dense and ultra
+//!   capsules), the Hokuyo's MD and ME over TCP and MS over a
 //!   pseudo-terminal.
 //!
 //! The one allocation per scan that remains is iceoryx2's: in 0.10,
@@ -110,20 +111,25 @@ fn the_driver_allocates_one_per_scan(
 #[test]
 fn the_rplidar_driver_allocates_nothing_per_scan_after_start_up() {
     the_counting_allocator_is_installed();
-    for mode in [RplidarScanMode::Express, RplidarScanMode::Standard] {
-        let place = Place::new(&format!("alloc{mode:?}"));
+    // The A2's two scans (no mode table), then the typical modes of the
+    // S1 (dense capsules) and the A3 (ultra capsules).
+    for (name, profile, mode) in [
+        ("express", RplidarProfile::a2(), RplidarScanMode::Express),
+        ("standard", RplidarProfile::a2(), RplidarScanMode::Standard),
+        ("dense", RplidarProfile::s1(), RplidarScanMode::Express),
+        ("ultra", RplidarProfile::a3(), RplidarScanMode::Express),
+    ] {
+        let place = Place::new(&format!("alloc{name}"));
         let bus = Bus::open(&place.prefix, "test").unwrap();
         let mut scans = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
         let mut room = RoomScene::new(360, 3.0, 20.0);
         room.set_range(100, 0.8);
-        let _device = RunningEmulator::spawn(
-            &place.link(),
-            RplidarEmulator::new(RplidarProfile::default()),
-            room,
-        )
-        .unwrap();
+        let _device =
+            RunningEmulator::spawn(&place.link(), RplidarEmulator::new(profile), room).unwrap();
         let mut driver = RplidarDriver::new(&place.rplidar_config(mode), 3.0).unwrap();
-        the_driver_allocates_one_per_scan(&format!("{mode:?}"), &mut driver, &mut scans, 30);
+        let format = driver.connected().map(|d| d.report().format.name());
+        assert_eq!(format, Some(name), "the scan format running");
+        the_driver_allocates_one_per_scan(name, &mut driver, &mut scans, 30);
     }
 }
 
