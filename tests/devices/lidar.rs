@@ -2,19 +2,43 @@
 //! serves the simulated world of the paper's scenario as RPLIDAR bytes on a
 //! pseudo-terminal (or as Hokuyo SCIP 2.0 bytes on a loopback TCP port),
 //! and `dodger run` with `lidar.driver = "rplidar"` (`"hokuyo"`) drives the
-//! simulated robot through them.
+//! simulated robot through them. The RPLIDAR here is an emulated S1 in its
+//! dense-capsule mode (the legacy express scan of an A2 drives the whole
+//! robot in `robot.rs`).
 
+use crate::support::emulators::wait_for_link;
 use crate::support::{RunSlot, TestSet, path_setting};
 use crate::{PAPER, assert_goal_without_contact, assert_scanned_by, paper_run};
 
 #[test]
-fn the_paper_scenario_through_the_emulated_rplidar_reaches_the_goal_without_contact() {
+fn the_paper_scenario_through_the_emulated_rplidar_dense_capsules_reaches_the_goal_without_contact()
+{
     let _slot = RunSlot::take();
     let mut set = TestSet::new("rplidar");
     let link = set.dir.path().join("ttyRPLIDAR");
-    set.start_rplidar_emulator(PAPER, &link);
+    set.spawn_companion(&[
+        "emulate",
+        "lidar",
+        "--driver",
+        "rplidar",
+        "--rplidar-model",
+        "s1",
+        "--scenario",
+        PAPER,
+        "--pty-link",
+        link.to_str().expect("utf-8 path"),
+    ]);
+    wait_for_link(&link);
     let port = path_setting("lidar.port", &link);
-    let summary = paper_run(&mut set, &["lidar.driver=\"rplidar\"", &port]);
+    // Named, so that a sensor without the dense mode fails the start.
+    let summary = paper_run(
+        &mut set,
+        &[
+            "lidar.driver=\"rplidar\"",
+            "lidar.rplidar_mode=\"DenseBoost\"",
+            &port,
+        ],
+    );
     // The criterion of the sim driver's run (`service_set.rs`): no contact
     // of the robot's making. A walker may still walk into the robot while
     // it stands and waits; the scans reach the controller a revolution
