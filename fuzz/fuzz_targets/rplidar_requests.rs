@@ -6,7 +6,8 @@
 
 use libfuzzer_sys::fuzz_target;
 use lidar_drivers::rplidar::{
-    DESCRIPTOR_LEN, Descriptor, DeviceInfo, Health, MAX_REQUEST_LEN, RequestParser, SampleRate,
+    CONF_SCAN_MODE_NAME, DESCRIPTOR_LEN, Descriptor, DeviceInfo, Health, MAX_REQUEST_LEN,
+    ModeName, RequestParser, SampleRate, conf_payload, conf_u16, conf_u32,
 };
 
 fuzz_target!(|data: &[u8]| {
@@ -32,4 +33,8 @@ fuzz_target!(|data: &[u8]| {
     let _ = DeviceInfo::parse(data).map(|info| info.family().to_string());
     let _ = Health::parse(data).map(|health| health.to_string());
     let _ = SampleRate::parse(data);
+    if let Ok(value) = conf_payload(data, CONF_SCAN_MODE_NAME) {
+        let _ = ModeName::from_conf(value).to_string();
+        let _ = (conf_u16(value), conf_u32(value));
+    }
 });

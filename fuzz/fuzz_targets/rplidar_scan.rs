@@ -1,4 +1,4 @@
-//! RPLIDAR scan bytes: the decoder of either format must take any stream
+//! RPLIDAR scan bytes: the decoder of every format must take any stream
 //! without panicking, emit only angles in [0, 360) and non-negative
 //! distances, and the revolution grid must take every sample it emits.
 
@@ -9,7 +9,12 @@ use lidar_drivers::grid::RevolutionGrid;
 use lidar_drivers::rplidar::{ScanDecoder, ScanFormat};
 
 fuzz_target!(|data: &[u8]| {
-    for format in [ScanFormat::Standard, ScanFormat::Express] {
+    for format in [
+        ScanFormat::Standard,
+        ScanFormat::Express,
+        ScanFormat::Dense,
+        ScanFormat::Ultra,
+    ] {
         let mut decoder = ScanDecoder::new(format);
         let mut grid = RevolutionGrid::new(360);
         // Split the input as reads of a serial port would.

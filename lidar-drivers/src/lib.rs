@@ -2,9 +2,10 @@
 //! device, and emulators of the devices.
 //!
 //! - [`rplidar`]: the Slamtec RPLIDAR serial protocol: requests,
-//!   descriptors, device info and health, and the [`rplidar::ScanDecoder`]
-//!   of the standard and express scans (resynchronising after garbage,
-//!   counting checksum errors).
+//!   descriptors, device info and health, the scan-mode table
+//!   (GET_LIDAR_CONF), and the [`rplidar::ScanDecoder`] of the standard
+//!   scan and the legacy express, dense and ultra capsules
+//!   (resynchronising after garbage, counting checksum errors).
 //! - [`hokuyo`]: Hokuyo's SCIP 2.0 (URG, UST, UTM): commands, the VV/PP/II
 //!   replies, and the [`hokuyo::ScanStreamDecoder`] of the MD, ME and MS
 //!   scan frames (resynchronising after garbage, counting checksum errors).
