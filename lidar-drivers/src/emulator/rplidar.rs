@@ -364,10 +364,10 @@ impl RplidarEmulator {
     /// Queues one unit of the scan, damaged as the profile says.
     fn send_unit(&mut self, unit: &[u8]) {
         self.units_sent += 1;
-        let damage = self
-            .profile
-            .damage
-            .filter(|d| self.units_sent % u64::from(d.every_units.max(2)) == 0);
+        let damage = self.profile.damage.filter(|d| {
+            self.units_sent
+                .is_multiple_of(u64::from(d.every_units.max(2)))
+        });
         let middle = unit.len() / 2;
         match damage.map(|d| d.kind) {
             None => self.revolution.extend_from_slice(unit),

@@ -142,7 +142,7 @@ fn probe_room(name: &str, profile: RplidarProfile, wanted: Option<&str>) -> Prob
         wanted,
         4_500,
     )
-    .unwrap()
+    .expect("the probe reads the emulated sensor")
 }
 
 #[test]
@@ -230,16 +230,20 @@ fn a_named_mode_runs_whatever_its_case_and_an_unknown_one_names_the_sensors_mode
 /// the decoder's counters.
 fn damaged_stream(name: &str, profile: RplidarProfile, kind: DamageKind) -> DecoderStats {
     let place = Place::new(name);
-    let bus = Bus::open(&place.prefix, "test").unwrap();
-    let mut scans = bus.publisher::<LaserScan>(topic::SCAN).unwrap();
-    let mut subscriber = bus.subscriber::<LaserScan>(topic::SCAN).unwrap();
+    let bus = Bus::open(&place.prefix, "test").expect("a bus");
+    let mut scans = bus
+        .publisher::<LaserScan>(topic::SCAN)
+        .expect("a publisher");
+    let mut subscriber = bus
+        .subscriber::<LaserScan>(topic::SCAN)
+        .expect("a subscriber");
     let profile = profile.damaged(StreamDamage {
         every_units: 5,
         kind,
     });
     let _device = emulator(&place, profile);
-    let mut driver =
-        RplidarDriver::new(&place.rplidar_config(RplidarScanMode::Express), 3.0).unwrap();
+    let mut driver = RplidarDriver::new(&place.rplidar_config(RplidarScanMode::Express), 3.0)
+        .expect("the driver connects");
     let mut seen = 0;
     let published = drive(&mut driver, &mut scans, 4_000_000_000, |_| {
         while let Ok(Some(scan)) = subscriber.receive() {
