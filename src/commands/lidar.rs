@@ -8,6 +8,7 @@ use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use services::config::{RplidarScanMode, ScipCommand};
 use services::drivers::hokuyo::{self, Transport};
+use services::drivers::rplidar::RplidarError;
 
 /// Prints the lines the two probe reports share (their fields have the
 /// same names, the types are the drivers'): the scan's beams and rate, one
@@ -98,13 +99,24 @@ pub fn probe(args: &ProbeArgs) -> Result<()> {
         RplidarScanMode::Express
     };
     let started = std::time::Instant::now();
-    let report = services::drivers::rplidar::probe(
+    let report = match services::drivers::rplidar::probe(
         port,
         args.baud,
         mode,
         args.rplidar_mode.as_deref(),
         PROBE_TIMEOUT_MS,
-    )?;
+    ) {
+        Ok(report) => report,
+        // Here the name came from the flag, not the configuration.
+        Err(RplidarError::UnknownScanMode {
+            port,
+            value,
+            allowed,
+        }) => bail!(
+            "--rplidar-mode {value:?} is not a scan mode of the RPLIDAR on {port}; allowed values, as the sensor reports them: {allowed}"
+        ),
+        Err(e) => return Err(e.into()),
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
