@@ -47,7 +47,10 @@
 //! A capsule with a wrong checksum or an impossible start angle is counted
 //! and dropped with the capsule before it (whose angles it would have
 //! ended), and the decoder resynchronises on the sync nibbles, one byte at
-//! a time.
+//! a time. A capsule whose successor starts more than half as far again on
+//! as the capsule before it did is dropped too (counted as a gap): a whole
+//! capsule went missing between them, and its samples would be spread
+//! over the missing one's angles.
 //!
 //! Nothing here allocates: the decoder holds the capsule waiting for its
 //! successor and a partial one.
@@ -169,6 +172,10 @@ pub struct DecoderStats {
     pub checksum_errors: u64,
     /// Bytes skipped while looking for the next unit.
     pub skipped_bytes: u64,
+    /// Capsules dropped because the next valid one starts too far on (a
+    /// whole capsule lost between them without a trace in the bytes):
+    /// their samples would be spread over the missing one's angles.
+    pub gaps: u64,
 }
 
 /// Turns the scan byte stream into samples.
@@ -179,6 +186,8 @@ pub struct ScanDecoder {
     len: usize,
     /// The last valid capsule, waiting for its successor's start angle.
     previous: Option<[u8; MAX_UNIT_LEN]>,
+    /// The angle between samples of the last capsule emitted, degrees.
+    last_step_deg: Option<f32>,
     stats: DecoderStats,
 }
 
@@ -190,6 +199,7 @@ impl ScanDecoder {
             buf: [0; MAX_UNIT_LEN],
             len: 0,
             previous: None,
+            last_step_deg: None,
             stats: DecoderStats::default(),
         }
     }
@@ -208,6 +218,7 @@ impl ScanDecoder {
     pub fn reset(&mut self) {
         self.len = 0;
         self.previous = None;
+        self.last_step_deg = None;
     }
 
     /// Decodes `bytes`, calling `emit` for every sample completed.
@@ -312,6 +323,14 @@ impl ScanDecoder {
         };
         let samples = self.format.unit_samples();
         let step = diff / samples as f32;
+        // The head turns at a steady rate: a capsule spanning half as much
+        // again as the last one ends at a capsule that is not its
+        // successor.
+        if self.last_step_deg.is_some_and(|last| step > 1.5 * last) {
+            self.stats.gaps += 1;
+            return;
+        }
+        self.last_step_deg = Some(step);
         let mut sample = |stats: &mut DecoderStats, k: usize, distance_mm: f32, offset_deg: f32| {
             let angle = (from + step * k as f32 - offset_deg).rem_euclid(360.0);
             stats.samples += 1;
@@ -787,5 +806,18 @@ mod tests {
         let near = ultra_angle_offset_deg(300.0);
         let far = ultra_angle_offset_deg(10_000.0);
         assert!(near < far && far < 8.0 && near > 0.0, "{near} {far}");
+    }
+
+    #[test]
+    fn a_capsule_whose_successor_was_lost_whole_is_dropped_not_stretched() {
+        let mut bytes = dense_stream(6, |_| 1500);
+        // Capsule 3 (40-80 degrees on from 120) vanishes without a trace.
+        bytes.drain(3 * DENSE_CAPSULE_LEN..4 * DENSE_CAPSULE_LEN);
+        let (samples, stats) = decode(ScanFormat::Dense, &bytes);
+        assert_eq!((stats.gaps, stats.checksum_errors), (1, 0));
+        // Capsules 0, 1 and 4 decode; 2 would have spread over 80 degrees.
+        assert_eq!(samples.len(), 3 * DENSE_CAPSULE_SAMPLES);
+        let angles: Vec<f32> = samples.iter().map(|s| s.angle_deg).collect();
+        assert!(angles.iter().all(|a| *a < 80.0 || *a >= 160.0), "{angles:?}");
     }
 }

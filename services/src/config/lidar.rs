@@ -295,4 +295,17 @@ mod tests {
         let err = build(None, &[], &["lidar.baud=12"]).unwrap_err();
         assert!(err.to_string().contains("lidar.baud"), "{err}");
     }
+
+    #[test]
+    fn an_rplidar_mode_is_a_name_and_unset_is_the_typical_mode() {
+        let config = build(None, &[], &[]).unwrap();
+        assert_eq!(config.lidar.rplidar_mode, None);
+        let config = build(Some("[lidar]\nrplidar_mode = \"DenseBoost\"\n"), &[], &[]).unwrap();
+        assert_eq!(config.lidar.rplidar_mode.as_deref(), Some("DenseBoost"));
+        let err = build(Some("[lidar]\nrplidar_mode = \" \"\n"), &[], &[]).unwrap_err();
+        let text = err.to_string();
+        assert!(text.contains("dodger.toml"), "{text}");
+        assert!(text.contains("lidar.rplidar_mode"), "{text}");
+        assert!(text.contains("typical mode"), "{text}");
+    }
 }
