@@ -818,6 +818,9 @@ mod tests {
         // Capsules 0, 1 and 4 decode; 2 would have spread over 80 degrees.
         assert_eq!(samples.len(), 3 * DENSE_CAPSULE_SAMPLES);
         let angles: Vec<f32> = samples.iter().map(|s| s.angle_deg).collect();
-        assert!(angles.iter().all(|a| *a < 80.0 || *a >= 160.0), "{angles:?}");
+        assert!(
+            angles.iter().all(|a| *a < 80.0 || *a >= 160.0),
+            "{angles:?}"
+        );
     }
 }
