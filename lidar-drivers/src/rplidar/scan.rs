@@ -811,7 +811,7 @@ mod tests {
     #[test]
     fn a_capsule_whose_successor_was_lost_whole_is_dropped_not_stretched() {
         let mut bytes = dense_stream(6, |_| 1500);
-        // Capsule 3 (40-80 degrees on from 120) vanishes without a trace.
+        // Capsule 3 (starting at 120 degrees) vanishes without a trace.
         bytes.drain(3 * DENSE_CAPSULE_LEN..4 * DENSE_CAPSULE_LEN);
         let (samples, stats) = decode(ScanFormat::Dense, &bytes);
         assert_eq!((stats.gaps, stats.checksum_errors), (1, 0));
