@@ -2,10 +2,13 @@
 //! "RPLIDAR Interface Protocol and Application Notes" (Shanghai Slamtec,
 //! the edition "Applied to RPLIDAR A1 & A2", rev. 1.1 of 2018-03-08, and
 //! the A3 edition of 2019, which adds the S-series models to the same
-//! packet formats) describes it. Where the document is silent (the
-//! GET_LIDAR_CONF keys of the scan-mode table, the dense and ultra
-//! capsules) the facts are those of Slamtec's public rplidar_sdk
-//! (its command and packet declarations, `sl_lidar_cmd.h`).
+//! packet formats and the section "Device configuration query command
+//! (GET_LIDAR_CONF)" with its scan-mode entries) describes it. The dense
+//! and ultra capsule layouts, and the ultra capsule's distance scale and
+//! angle offset, are those of Slamtec's public rplidar_sdk (its packet
+//! declarations and its capsule decoding); where the
+//! 2019 document gives the ultra capsules' answer type as 0x83, the SDK's
+//! 0x84 is used (0x83 is the HQ node format there).
 //!
 //! - A request is `0xA5, command`, and for commands with a payload
 //!   `size, payload.., checksum` (XOR of every byte before it):
@@ -19,8 +22,9 @@
 //!   scan, a stream of measurement nodes or capsules that
 //!   [`ScanDecoder`] turns into [`Sample`]s.
 //!
-//! The scan-mode table (document section "GET_LIDAR_CONF", firmware 1.24
-//! and later, and every S and C model): request 0x84 with a payload of the
+//! The scan-mode table (document section "Device configuration query
+//! command (GET_LIDAR_CONF)"; firmware 1.24 and later, and every S and C
+//! model): request 0x84 with a payload of the
 //! `u32` key, and for the per-mode keys the `u16` mode id after it; the
 //! answer (data type 0x20) repeats the key and carries the value. Keys:
 //! the number of modes (0x70, `u16`), the typical mode (0x7C, `u16`), and

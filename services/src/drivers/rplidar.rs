@@ -7,8 +7,8 @@
 //! GET_SAMPLERATE, the scan-mode table (GET_LIDAR_CONF: the mode count,
 //! the typical mode, and each mode's time per sample, longest range,
 //! answer type and name; firmware 1.24 and later and the S and C models,
-//! "RPLIDAR Interface Protocol and Application Notes", section
-//! "GET_LIDAR_CONF"), the motor started as the family needs (A1: DTR
+//! "RPLIDAR Interface Protocol and Application Notes", 2019 editions,
+//! section "Device configuration query command (GET_LIDAR_CONF)"), the motor started as the family needs (A1: DTR
 //! cleared; A2/A3: MOTOR_PWM), and the scan of the mode chosen: the one
 //! `lidar.rplidar_mode` names, else the sensor's typical mode (a name the
 //! table lacks is a start failure listing the names it has). A sensor
