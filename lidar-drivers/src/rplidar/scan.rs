@@ -151,7 +151,14 @@ impl ScanFormat {
 /// One measurement as the sensor reports it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
-    /// Direction, degrees in [0, 360), clockwise from the sensor's front.
+    /// Direction, degrees clockwise from the sensor's front: in [0, 360)
+    /// for the standard nodes and dense capsules; for the legacy express
+    /// and ultra capsules, whose directions are the head's angle less a
+    /// correction, the head's angle in [0, 360) less the correction,
+    /// unwrapped (within 8 degrees outside [0, 360)). A sample measured
+    /// just after the head passed the front, whose direction lies just
+    /// before it, so stays in the sweep it was measured in, and the angles
+    /// wrap once a revolution, where the head does.
     pub angle_deg: f32,
     /// Distance, mm; 0 means no return.
     pub distance_mm: f32,
@@ -332,11 +339,15 @@ impl ScanDecoder {
         }
         self.last_step_deg = Some(step);
         let mut sample = |stats: &mut DecoderStats, k: usize, distance_mm: f32, offset_deg: f32| {
-            let angle = (from + step * k as f32 - offset_deg).rem_euclid(360.0);
+            // The angle the head was at, in [0, 360); the correction is
+            // applied after the wrap, so that the revolution turns over
+            // where the head passed the front (see `Sample::angle_deg`).
+            let raw = (from + step * k as f32).rem_euclid(360.0);
+            // rem_euclid of a value just below 0 can round to 360.
+            let raw = if raw >= 360.0 { 0.0 } else { raw };
             stats.samples += 1;
             emit(Sample {
-                // rem_euclid of a value just below 0 can round to 360.
-                angle_deg: if angle >= 360.0 { 0.0 } else { angle },
+                angle_deg: raw - offset_deg,
                 distance_mm,
                 quality: if distance_mm > 0.0 { 63 } else { 0 },
                 start: false,
@@ -785,7 +796,8 @@ mod tests {
                 "{k}: {s:?} want {want}"
             );
             let raw = k as f32;
-            let expected = (raw - ultra_angle_offset_deg(s.distance_mm)).rem_euclid(360.0);
+            // Unwrapped: the first samples' directions lie before 0.
+            let expected = raw - ultra_angle_offset_deg(s.distance_mm);
             assert!((s.angle_deg - expected).abs() < 1e-2, "{k}: {s:?}");
         }
     }
@@ -822,5 +834,27 @@ mod tests {
             angles.iter().all(|a| *a < 80.0 || *a >= 160.0),
             "{angles:?}"
         );
+    }
+
+    #[test]
+    fn ultra_angles_turn_over_once_a_revolution_however_the_offsets_vary_at_the_front() {
+        use crate::grid::RevolutionGrid;
+        // Near and far samples alternating: their offsets differ by
+        // several degrees, most of all where the head passes the front.
+        let mm = |k: usize| if k % 2 == 0 { 300 } else { 6000 };
+        let bytes = ultra_stream(16, mm);
+        let (samples, _) = decode(ScanFormat::Ultra, &bytes);
+        let mut grid = RevolutionGrid::new(360);
+        let revolutions = samples
+            .iter()
+            .filter(|s| grid.push(s.angle_deg, s.distance_mm, s.start))
+            .count();
+        // 15 capsules decoded, 96 degrees each: the head passed the front
+        // three times, the first time with no whole revolution before.
+        assert_eq!(revolutions, 2);
+        assert!(samples.iter().all(|s| s.angle_deg > -8.0 && s.angle_deg < 360.0));
+        // Not split where the offsets cross the front: all 360 samples.
+        let (_, count) = grid.take_finished().expect("a whole revolution");
+        assert_eq!(count, 360);
     }
 }
