@@ -841,7 +841,7 @@ mod tests {
         use crate::grid::RevolutionGrid;
         // Near and far samples alternating: their offsets differ by
         // several degrees, most of all where the head passes the front.
-        let mm = |k: usize| if k % 2 == 0 { 300 } else { 6000 };
+        let mm = |k: usize| if k.is_multiple_of(2) { 300 } else { 6000 };
         let bytes = ultra_stream(16, mm);
         let (samples, _) = decode(ScanFormat::Ultra, &bytes);
         let mut grid = RevolutionGrid::new(360);
@@ -852,7 +852,11 @@ mod tests {
         // 15 capsules decoded, 96 degrees each: the head passed the front
         // three times, the first time with no whole revolution before.
         assert_eq!(revolutions, 2);
-        assert!(samples.iter().all(|s| s.angle_deg > -8.0 && s.angle_deg < 360.0));
+        assert!(
+            samples
+                .iter()
+                .all(|s| s.angle_deg > -8.0 && s.angle_deg < 360.0)
+        );
         // Not split where the offsets cross the front: all 360 samples.
         let (_, count) = grid.take_finished().expect("a whole revolution");
         assert_eq!(count, 360);
