@@ -9,6 +9,7 @@ use clap::{Args, ValueEnum};
 use services::config::{RplidarScanMode, ScipCommand};
 use services::drivers::ProbedScans;
 use services::drivers::hokuyo::{self, Transport};
+use services::drivers::rplidar::RplidarError;
 
 /// Prints what every lidar's probe measured of its scans, and how long the
 /// probe took since `started`.
@@ -65,9 +66,14 @@ pub struct ProbeArgs {
     /// The serial port's speed, baud.
     #[arg(long, value_name = "B", default_value_t = 115_200)]
     pub baud: u32,
-    /// Use the standard scan instead of the express scan.
+    /// An RPLIDAR without a scan-mode table (firmware before 1.24): use
+    /// the standard scan instead of the express scan.
     #[arg(long)]
     pub standard_scan: bool,
+    /// The RPLIDAR scan mode to run, by the name the sensor's table gives
+    /// it (default: its typical mode); the modes are listed either way.
+    #[arg(long, value_name = "NAME")]
+    pub rplidar_mode: Option<String>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -90,7 +96,24 @@ pub fn probe(args: &ProbeArgs) -> Result<()> {
         RplidarScanMode::Express
     };
     let started = std::time::Instant::now();
-    let report = services::drivers::rplidar::probe(port, args.baud, mode, PROBE_TIMEOUT_MS)?;
+    let report = match services::drivers::rplidar::probe(
+        port,
+        args.baud,
+        mode,
+        args.rplidar_mode.as_deref(),
+        PROBE_TIMEOUT_MS,
+    ) {
+        Ok(report) => report,
+        // Here the name came from the flag, not the configuration.
+        Err(RplidarError::UnknownScanMode {
+            port,
+            value,
+            allowed,
+        }) => bail!(
+            "--rplidar-mode {value:?} is not a scan mode of the RPLIDAR on {port}; allowed values, as the sensor reports them: {allowed}"
+        ),
+        Err(e) => return Err(e.into()),
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
@@ -104,9 +127,29 @@ pub fn probe(args: &ProbeArgs) -> Result<()> {
     println!("serial number   {}", report.serial_number);
     println!("health          {}", report.health);
     println!(
-        "scan            {} ({} samples a revolution)",
-        report.scan_format, report.samples
+        "scan            mode {:?}, {} ({} samples a revolution)",
+        report.scan_mode, report.scan_format, report.samples
     );
+    println!(
+        "scan modes      {}",
+        if report.scan_mode_table {
+            "the sensor's table"
+        } else {
+            "none reported (firmware before 1.24): the standard and express scans"
+        }
+    );
+    for m in &report.scan_modes {
+        println!(
+            "  {:>2} {:<14} answer {:#04x} {:<9} {:>7.2} us/sample, max {:>5.1} m{}",
+            m.id,
+            m.name,
+            m.answer_type,
+            m.format.as_deref().unwrap_or("(not decoded)"),
+            m.us_per_sample,
+            m.max_distance_m,
+            if m.typical { ", typical" } else { "" }
+        );
+    }
     print_scan_lines(&report.scans, started);
     Ok(())
 }
