@@ -294,7 +294,7 @@ impl VelocityController {
                 }
             };
             let v_allowed = v_fuzzy.min(v_limit).max(0.0);
-            let v_cap = self.supervisor.cap(robot, tracks, v_allowed);
+            let v_cap = self.supervisor.cap(robot, v_allowed);
             out.v_cap_m_s = v_cap;
             (target, kind, v_allowed.min(v_cap))
         };
@@ -354,7 +354,7 @@ impl VelocityController {
         };
         let v_limit = self.robot.max_wheel_speed_m_s;
         let v_law = v_fuzzy.min(v_limit).max(0.0);
-        let v_cap = self.supervisor.cap(robot, perception.tracks(), v_law);
+        let v_cap = self.supervisor.cap(robot, v_law);
         out.v_cap_m_s = v_cap;
         let Some(limited) = limit_request(request, v_law.min(v_cap), &self.robot) else {
             self.stop(out, CommandStatus::Fault);

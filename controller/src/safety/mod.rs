@@ -24,7 +24,11 @@
 //! capsule is checked at instants of the manoeuvre. Tracks too young to have
 //! a velocity, and (with `unclassified_as_moving`) tracks not yet seen whole
 //! for a motion window with no usable velocity, get the worst-case disc;
-//! stationary tracks stand still.
+//! a walker who stopped stands still, as a disc. A track known to be static
+//! (classified, never moved) has no reach of its own: it is the scan points
+//! it is made of, checked like every other piece of structure below. A disc
+//! round a thin wall stub or a box's side would reach half its length out
+//! from it, across the doorway beside it.
 //!
 //! Static structure bounds the speed too, whether or not it became a track
 //! (ALGORITHM.md 2b): every point of the scan's free space (its nearest return
@@ -68,7 +72,8 @@ pub struct Supervisor {
     robot_radius_m: f64,
     brake_decel_m_s2: f64,
     drive: DriveModel,
-    /// This cycle's reach of every track, in track order.
+    /// This cycle's reach of every track that has one (see
+    /// [`Supervisor::reach`]).
     reach: Vec<Reach>,
     /// This cycle's scan points near the robot (odometry frame).
     scan_points: ScanPoints,
@@ -131,22 +136,37 @@ impl Supervisor {
     }
 
     /// Where `track` may get to, by the configured model, knowing the lanes
-    /// of `traffic`.
-    pub fn reach(&self, track: &Track, traffic: &Traffic) -> Reach {
+    /// of `traffic`; `None` for a track known to be static (classified and
+    /// never moved), which is only its scan points.
+    pub fn reach(&self, track: &Track, traffic: &Traffic) -> Option<Reach> {
         self.reach_on(track, traffic, traffic.lane_of(track))
     }
 
     /// [`Supervisor::reach`] with the track's lane already found.
-    fn reach_on(&self, track: &Track, traffic: &Traffic, lane: Option<usize>) -> Reach {
+    fn reach_on(&self, track: &Track, traffic: &Traffic, lane: Option<usize>) -> Option<Reach> {
+        let young = track.age_scans < self.config.min_track_age_scans;
+        let unproven = self.config.unclassified_as_moving && !track.is_classified();
+        if !track.is_moving() && !unproven {
+            let center = Point2::new(track.x_m, track.y_m);
+            return track
+                .is_walker()
+                .then(|| Reach::disc(center, track.radius_m, 0.0));
+        }
+        Some(self.moving_reach(track, lane, traffic, young))
+    }
+
+    /// The reach of a track that may move.
+    fn moving_reach(
+        &self,
+        track: &Track,
+        lane: Option<usize>,
+        traffic: &Traffic,
+        young: bool,
+    ) -> Reach {
         let center = Point2::new(track.x_m, track.y_m);
         let velocity = Vector2::new(track.vx_m_s, track.vy_m_s);
         let speed = velocity.norm();
         let radius = track.radius_m;
-        let young = track.age_scans < self.config.min_track_age_scans;
-        let unproven = self.config.unclassified_as_moving && !track.is_classified();
-        if !track.is_moving() && !unproven {
-            return Reach::disc(center, radius, 0.0);
-        }
         let margin = self.config.speed_margin_m_s;
         let v_max = self.config.v_obs_max_m_s;
         match self.config.obstacle_speed {
@@ -173,12 +193,14 @@ impl Supervisor {
     pub fn update(&mut self, tracks: &[Track], traffic: &Traffic) {
         self.reach.clear();
         for (index, track) in tracks.iter().enumerate() {
-            let reach = self.reach_on(track, traffic, traffic.lane_of_track(index));
-            self.reach.push(reach);
+            if let Some(reach) = self.reach_on(track, traffic, traffic.lane_of_track(index)) {
+                self.reach.push(reach);
+            }
         }
     }
 
-    /// The reach of every track, as computed by the last [`Supervisor::update`].
+    /// The reach of every track that has one, as computed by the last
+    /// [`Supervisor::update`].
     pub fn reaches(&self) -> &[Reach] {
         &self.reach
     }
@@ -290,14 +312,14 @@ impl Supervisor {
     /// The largest speed up to `v_max_m_s` the supervisor allows straight
     /// ahead, m/s (`v_max_m_s` itself when it is off): ALGORITHM.md 2b's closed
     /// form for the disc models, the capsule checked by bisection for
-    /// `predicted`. [`Supervisor::update`] must have seen `tracks`.
-    pub fn cap(&self, robot: &RobotState, tracks: &[Track], v_max_m_s: f64) -> f64 {
+    /// `predicted`, against the tracks the last [`Supervisor::update`] saw.
+    pub fn cap(&self, robot: &RobotState, v_max_m_s: f64) -> f64 {
         if !self.config.enabled {
             return v_max_m_s;
         }
         match self.config.obstacle_speed {
             ObstacleSpeed::WorstCase | ObstacleSpeed::Estimated => {
-                self.speed_cap(robot.pose.position(), tracks).min(v_max_m_s)
+                self.speed_cap(robot.pose.position()).min(v_max_m_s)
             }
             ObstacleSpeed::Predicted => {
                 if self.is_safe(robot, v_max_m_s) {
@@ -320,16 +342,16 @@ impl Supervisor {
     /// The speed cap of ALGORITHM.md 2b in its closed form for the disc models, m/s:
     /// infinite when the supervisor is off or nothing is tracked, 0 when an
     /// obstacle is already too close. Uses the disc of [`Supervisor::reach`]
-    /// (a line counts as a disc growing at its top speed); [`Supervisor::update`]
-    /// must have seen `tracks`.
-    pub fn speed_cap(&self, robot_position: Point2<f64>, tracks: &[Track]) -> f64 {
+    /// (a line counts as a disc growing at its top speed) of the tracks the
+    /// last [`Supervisor::update`] saw; static structure is left to the
+    /// swept check of [`Supervisor::is_safe_wheels`].
+    pub fn speed_cap(&self, robot_position: Point2<f64>) -> f64 {
         if !self.config.enabled {
             return f64::INFINITY;
         }
-        tracks
+        self.reach
             .iter()
-            .zip(&self.reach)
-            .map(|(_, reach)| {
+            .map(|reach| {
                 let clearance = (reach.center - robot_position).norm()
                     - self.robot_radius_m
                     - reach.radius_m
@@ -427,7 +449,10 @@ mod tests {
         young.age_scans = 1;
         young.flags = TRACK_SEEN;
         let s = supervisor();
-        assert_eq!(s.reach(&young, &no_lanes()).growth_m_s, 1.5);
+        assert_eq!(
+            s.reach(&young, &no_lanes()).map(|r| r.growth_m_s),
+            Some(1.5)
+        );
     }
 
     /// A full-turn scan of 360 beams from the origin of a wall along x = `x_m`.

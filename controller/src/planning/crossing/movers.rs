@@ -92,8 +92,9 @@ impl MoverFrame {
 }
 
 impl Crossing {
-    /// Keeps the tracks that could come near within the horizon, with the
-    /// first step at which each could.
+    /// Keeps the tracks that may move (walkers, and tracks not yet
+    /// classified) and could come near within the horizon, with the first
+    /// step at which each could.
     pub(super) fn load_movers(
         &mut self,
         robot: &RobotState,
@@ -108,6 +109,12 @@ impl Crossing {
             .max(robot.v_m_s.abs())
             .max(self.config.reverse_speed_m_s);
         for (index, track) in tracks.iter().enumerate() {
+            // Known to be static: only its scan points, which the roll-outs
+            // check as structure. Its disc would reach half its length out
+            // from a wall stub, across the doorway beside it.
+            if track.is_classified() && !track.is_walker() {
+                continue;
+            }
             let center = Point2::new(track.x_m, track.y_m);
             let velocity = if track.is_moving() || !track.is_classified() {
                 Vector2::new(track.vx_m_s, track.vy_m_s)
