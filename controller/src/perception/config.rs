@@ -77,6 +77,12 @@ pub struct TrackingConfig {
     /// than `max_obstacle_extent_m` stay structure; at or below
     /// `max_obstacle_extent_m` every wider cluster is (ALGORITHM.md).
     pub max_blob_extent_m: f64,
+    /// A straight cluster whose chord lies within this angle of the line
+    /// of sight, and whose neighbouring return beyond a break continues
+    /// its line, is a piece of one surface seen at grazing incidence (the
+    /// adaptive breakpoint cuts such a wall into pieces), so structure,
+    /// degrees; 0 keeps every such piece a candidate.
+    pub grazing_angle_deg: f64,
     /// Smallest radius given to an obstacle, m.
     pub min_obstacle_radius_m: f64,
     /// Where a cluster's centre is: the paper's mean of its points, or the
@@ -219,6 +225,7 @@ impl Default for TrackingConfig {
             min_points: 3,
             max_obstacle_extent_m: 1.0,
             max_blob_extent_m: 2.5,
+            grazing_angle_deg: 45.0,
             min_obstacle_radius_m: 0.05,
             centre: CentreEstimate::Mean,
             gate_m: 0.5,
@@ -285,6 +292,13 @@ impl TrackingConfig {
             self.max_blob_extent_m,
             0.0,
             100.0,
+        )?;
+        check_range(
+            prefix,
+            "grazing_angle_deg",
+            self.grazing_angle_deg,
+            0.0,
+            90.0,
         )?;
         check_range(
             prefix,

@@ -280,6 +280,23 @@ fn keep_if_candidate(
     {
         return;
     }
+    // Across the seam of a full turn every beam has neighbours; a partial
+    // scan has none beyond its first and last beams.
+    let before = (first_beam > 0 || beams.wraps()).then(|| (first_beam + n - 1) % n);
+    let after = (last_beam + 1 < n || beams.wraps()).then(|| (last_beam + 1) % n);
+    if config.grazing_angle_deg > 0.0
+        && beam_count < n
+        && is_grazing_piece(
+            beams,
+            span.clone(),
+            (first_beam, last_beam),
+            chord,
+            (before, after),
+            config.grazing_angle_deg.to_radians().cos(),
+        )
+    {
+        return;
+    }
     let sum: Vector2<f64> = span
         .clone()
         .into_iter()
@@ -298,10 +315,6 @@ fn keep_if_candidate(
     if radius > blob_extent {
         return;
     }
-    // Across the seam of a full turn every beam has neighbours; a partial
-    // scan has none beyond its first and last beams.
-    let before = (first_beam > 0 || beams.wraps()).then(|| (first_beam + n - 1) % n);
-    let after = (last_beam + 1 < n || beams.wraps()).then(|| (last_beam + 1) % n);
     let occluded = beam_count < n
         && (hidden_beyond(beams, first_beam, before) || hidden_beyond(beams, last_beam, after));
     let (center, radius) = match config.centre {
@@ -440,6 +453,58 @@ fn is_corner(
     })
 }
 
+/// Whether the cluster is a piece of a longer straight surface seen at
+/// grazing incidence: its points lie within [`WALL_TOLERANCE_M`] of the
+/// chord, the chord lies within the angle whose cosine is `cos_max` of the
+/// line of sight to its middle, and the return beyond one of its ends
+/// (`beyond`: before the first beam, after the last) lies on the chord's
+/// line past that end. Along a wall seen at a flat angle the gaps between
+/// neighbouring returns grow past the adaptive breakpoint, which cuts the
+/// wall into such pieces; their centres slide as the robot drives. The
+/// visible side of a walker faces the sensor, across the line of sight.
+fn is_grazing_piece(
+    beams: &Beams,
+    span: [std::ops::Range<usize>; 2],
+    (first_beam, last_beam): (usize, usize),
+    chord_m: f64,
+    (before, after): (Option<usize>, Option<usize>),
+    cos_max: f64,
+) -> bool {
+    if chord_m <= 1e-6 {
+        return false;
+    }
+    let from = beams.point[first_beam];
+    let along = (beams.point[last_beam] - from) / chord_m;
+    let middle = from + along * (0.5 * chord_m);
+    let Some(sight) = middle.coords.try_normalize(1e-9) else {
+        return false;
+    };
+    if along.dot(&sight).abs() < cos_max {
+        return false;
+    }
+    let continues = |beyond: Option<usize>, past_last: bool| {
+        beyond.is_some_and(|b| {
+            let d = beams.point[b] - from;
+            let ahead = d.dot(&along);
+            beams.valid[b]
+                && (d.x * along.y - d.y * along.x).abs() <= WALL_TOLERANCE_M
+                && if past_last {
+                    ahead > chord_m
+                } else {
+                    ahead < 0.0
+                }
+        })
+    };
+    (continues(before, false) || continues(after, true))
+        && is_straight(
+            beams,
+            span,
+            (first_beam, last_beam),
+            chord_m,
+            WALL_TOLERANCE_M,
+        )
+}
+
 /// Most clusters a scan can hold with `min_points` points each.
 fn max_clusters(min_points: u32) -> usize {
     MAX_BEAMS.div_ceil(min_points.max(1) as usize)
@@ -539,6 +604,63 @@ mod tests {
         ]);
         ranges[13] = f32::NAN;
         assert_eq!(clusters_of(0.0, TAU / 360.0, &ranges).len(), 2);
+    }
+
+    /// Ranges of a full turn at 1 degree seeing only a straight wall along
+    /// y = 0.8 m from x = 0.5 to 8 m, with a fixed pattern of range noise
+    /// within 2 cm (which decides where the breakpoint cuts it).
+    fn wall_along_the_sight() -> Vec<f32> {
+        let hits: Vec<(usize, f32)> = (1..60)
+            .filter_map(|i| {
+                let angle = f64::from(i as u32).to_radians();
+                let noise_m = 0.02 * (f64::from((i as u32 * 7919) % 13) / 6.0 - 1.0);
+                let range = 0.8 / angle.sin() + noise_m;
+                let x = range * angle.cos();
+                (0.5..=8.0).contains(&x).then_some((i, range as f32))
+            })
+            .collect();
+        full_turn(&hits)
+    }
+
+    #[test]
+    fn a_wall_seen_at_a_flat_angle_gives_no_candidate() {
+        // The breakpoint cuts the wall into straight pieces of a few points
+        // each, every one continuing its neighbours' line.
+        let ranges = wall_along_the_sight();
+        let old = TrackingConfig {
+            grazing_angle_deg: 0.0,
+            ..TrackingConfig::default()
+        };
+        assert!(
+            !clusters_with(&old, 0.0, TAU / 360.0, &ranges).is_empty(),
+            "the scene cuts the wall into pieces"
+        );
+        assert_eq!(clusters_of(0.0, TAU / 360.0, &ranges), vec![]);
+    }
+
+    #[test]
+    fn a_disc_beside_a_wall_seen_at_a_flat_angle_stays_a_candidate() {
+        // A walker of radius 0.25 m at 2 m straight ahead, the wall beside it.
+        let mut ranges = wall_along_the_sight();
+        for i in 0..360 {
+            let angle = f64::from(i as u32).to_radians();
+            let direction = Vector2::new(angle.cos(), angle.sin());
+            let along = 2.0 * direction.x;
+            let miss_sq = 4.0 - along * along;
+            if along > 0.0 && miss_sq < 0.0625 {
+                let range = along - (0.0625 - miss_sq).sqrt();
+                if f64::from(ranges[i]) > range {
+                    ranges[i] = range as f32;
+                }
+            }
+        }
+        let clusters = clusters_of(0.0, TAU / 360.0, &ranges);
+        assert!(
+            clusters
+                .iter()
+                .any(|c| (c.center - Point2::new(1.8, 0.0)).norm() < 0.1),
+            "{clusters:?}"
+        );
     }
 
     #[test]
