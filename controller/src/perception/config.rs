@@ -83,6 +83,14 @@ pub struct TrackingConfig {
     /// adaptive breakpoint cuts such a wall into pieces), so structure,
     /// degrees; 0 keeps every such piece a candidate.
     pub grazing_angle_deg: f64,
+    /// A cluster no wider than `max_obstacle_extent_m` is structure when it
+    /// is straight (within 0.05 m of its chord) over at least this chord,
+    /// or a corner with a straight piece this long: longer than a walker's
+    /// visible side can be straight (a disc of 0.4 m radius is within
+    /// 0.05 m of its chord over 0.39 m at most), m; 0 (the default) keeps
+    /// them candidates. Off by default: at 0.5 it cost robot-fault
+    /// contacts in the corridor and clutter batches (ALGORITHM.md 5.1).
+    pub wall_min_chord_m: f64,
     /// Smallest radius given to an obstacle, m.
     pub min_obstacle_radius_m: f64,
     /// Where a cluster's centre is: the paper's mean of its points, or the
@@ -226,6 +234,7 @@ impl Default for TrackingConfig {
             max_obstacle_extent_m: 1.0,
             max_blob_extent_m: 2.5,
             grazing_angle_deg: 45.0,
+            wall_min_chord_m: 0.0,
             min_obstacle_radius_m: 0.05,
             centre: CentreEstimate::Mean,
             gate_m: 0.5,
@@ -293,6 +302,7 @@ impl TrackingConfig {
             0.0,
             100.0,
         )?;
+        check_range(prefix, "wall_min_chord_m", self.wall_min_chord_m, 0.0, 10.0)?;
         check_range(
             prefix,
             "grazing_angle_deg",

@@ -280,6 +280,24 @@ fn keep_if_candidate(
     {
         return;
     }
+    // Narrower than that limit, a straight run longer than any walker's
+    // visible side can be (a wall stub, a box's side), or a corner with such
+    // a run in it, is structure too.
+    if config.wall_min_chord_m > 0.0
+        && chord <= config.max_obstacle_extent_m
+        && (chord >= config.wall_min_chord_m
+            && is_straight(
+                beams,
+                span.clone(),
+                (first_beam, last_beam),
+                chord,
+                WALL_TOLERANCE_M,
+            )
+            || corner_longest_piece_m(beams, span.clone(), (first_beam, last_beam), chord)
+                .is_some_and(|piece_m| piece_m >= config.wall_min_chord_m))
+    {
+        return;
+    }
     // Across the seam of a full turn every beam has neighbours; a partial
     // scan has none beyond its first and last beams.
     let before = (first_beam > 0 || beams.wraps()).then(|| (first_beam + n - 1) % n);
@@ -414,9 +432,20 @@ fn is_hollow(
 fn is_corner(
     beams: &Beams,
     span: [std::ops::Range<usize>; 2],
-    (first_beam, last_beam): (usize, usize),
+    ends: (usize, usize),
     chord_m: f64,
 ) -> bool {
+    corner_longest_piece_m(beams, span, ends, chord_m).is_some()
+}
+
+/// For a cluster that [`is_corner`]: the length of its longer straight
+/// piece, m; `None` for any other cluster.
+fn corner_longest_piece_m(
+    beams: &Beams,
+    span: [std::ops::Range<usize>; 2],
+    (first_beam, last_beam): (usize, usize),
+    chord_m: f64,
+) -> Option<f64> {
     let from = beams.point[first_beam];
     let along = (beams.point[last_beam] - from) / chord_m;
     let off_chord = |i: usize| {
@@ -430,7 +459,7 @@ fn is_corner(
         .enumerate()
         .max_by(|&(_, a), &(_, b)| off_chord(a).total_cmp(&off_chord(b)))
     else {
-        return false;
+        return None;
     };
     let corner = beams.point[corner_beam];
     let off_piece =
@@ -442,7 +471,7 @@ fn is_corner(
             None => (p - a).norm(),
         };
     let last = beams.point[last_beam];
-    span.into_iter().flatten().enumerate().all(|(order, i)| {
+    let straight_pieces = span.into_iter().flatten().enumerate().all(|(order, i)| {
         let p = beams.point[i];
         let off_m = if order <= corner_order {
             off_piece(from, corner, p)
@@ -450,7 +479,8 @@ fn is_corner(
             off_piece(corner, last, p)
         };
         off_m <= WALL_TOLERANCE_M
-    })
+    });
+    straight_pieces.then(|| (corner - from).norm().max((last - corner).norm()))
 }
 
 /// Whether the cluster is a piece of a longer straight surface seen at
@@ -661,6 +691,60 @@ mod tests {
                 .any(|c| (c.center - Point2::new(1.8, 0.0)).norm() < 0.1),
             "{clusters:?}"
         );
+    }
+
+    /// Ranges of a full turn at 1 degree seeing a disc of `radius_m` whose
+    /// centre is `distance_m` straight ahead, and nothing else.
+    fn disc_ahead(distance_m: f64, radius_m: f64) -> Vec<f32> {
+        (0..360)
+            .map(|i| {
+                let angle = f64::from(i as u32).to_radians();
+                let along = distance_m * angle.cos();
+                let miss_sq = distance_m * distance_m - along * along;
+                if along > 0.0 && miss_sq < radius_m * radius_m {
+                    (along - (radius_m * radius_m - miss_sq).sqrt()) as f32
+                } else {
+                    f32::INFINITY
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_wall_stub_narrower_than_an_obstacle_is_structure() {
+        // A 0.8 m piece of wall along x = 1.2 m, seen face on, whole.
+        let hits: Vec<(usize, f32)> = (0..360)
+            .filter_map(|i| {
+                let angle = f64::from(i as u32).to_radians();
+                let range = 1.2 / angle.cos();
+                let y = range * angle.sin();
+                (angle.cos() > 0.0 && y.abs() <= 0.4).then_some((i, range as f32))
+            })
+            .collect();
+        let ranges = full_turn(&hits);
+        let off = TrackingConfig::default();
+        assert_eq!(clusters_with(&off, 0.0, TAU / 360.0, &ranges).len(), 1);
+        assert_eq!(
+            clusters_with(&wall_stubs_on(), 0.0, TAU / 360.0, &ranges),
+            vec![]
+        );
+    }
+
+    fn wall_stubs_on() -> TrackingConfig {
+        TrackingConfig {
+            wall_min_chord_m: 0.5,
+            ..TrackingConfig::default()
+        }
+    }
+
+    #[test]
+    fn the_largest_walker_stays_a_candidate_with_wall_stubs_on() {
+        // Radius 0.4 m, the generator's largest, near and far.
+        for distance_m in [0.8, 1.5, 3.0] {
+            let ranges = disc_ahead(distance_m, 0.4);
+            let clusters = clusters_with(&wall_stubs_on(), 0.0, TAU / 360.0, &ranges);
+            assert_eq!(clusters.len(), 1, "at {distance_m} m");
+        }
     }
 
     #[test]
