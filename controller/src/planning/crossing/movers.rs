@@ -112,7 +112,7 @@ impl Crossing {
             // Known to be static: only its scan points, which the roll-outs
             // check as structure. Its disc would reach half its length out
             // from a wall stub, across the doorway beside it.
-            if track.is_classified() && !track.is_walker() {
+            if track.is_classified() && !track.is_moving() && !track.is_walker() {
                 continue;
             }
             let center = Point2::new(track.x_m, track.y_m);
