@@ -452,15 +452,12 @@ fn corner_longest_piece_m(
         let d = beams.point[i] - from;
         (d.x * along.y - d.y * along.x).abs()
     };
-    let Some((corner_order, corner_beam)) = span
+    let (corner_order, corner_beam) = span
         .clone()
         .into_iter()
         .flatten()
         .enumerate()
-        .max_by(|&(_, a), &(_, b)| off_chord(a).total_cmp(&off_chord(b)))
-    else {
-        return None;
-    };
+        .max_by(|&(_, a), &(_, b)| off_chord(a).total_cmp(&off_chord(b)))?;
     let corner = beams.point[corner_beam];
     let off_piece =
         |a: Point2<f64>, b: Point2<f64>, p: Point2<f64>| match (b - a).try_normalize(1e-9) {
@@ -671,19 +668,9 @@ mod tests {
     #[test]
     fn a_disc_beside_a_wall_seen_at_a_flat_angle_stays_a_candidate() {
         // A walker of radius 0.25 m at 2 m straight ahead, the wall beside it.
-        let mut ranges = wall_along_the_sight();
-        for i in 0..360 {
-            let angle = f64::from(i as u32).to_radians();
-            let direction = Vector2::new(angle.cos(), angle.sin());
-            let along = 2.0 * direction.x;
-            let miss_sq = 4.0 - along * along;
-            if along > 0.0 && miss_sq < 0.0625 {
-                let range = along - (0.0625 - miss_sq).sqrt();
-                if f64::from(ranges[i]) > range {
-                    ranges[i] = range as f32;
-                }
-            }
-        }
+        let wall = wall_along_the_sight();
+        let disc = disc_ahead(2.0, 0.25);
+        let ranges: Vec<f32> = wall.iter().zip(&disc).map(|(w, d)| w.min(*d)).collect();
         let clusters = clusters_of(0.0, TAU / 360.0, &ranges);
         assert!(
             clusters
