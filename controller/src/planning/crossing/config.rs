@@ -65,6 +65,10 @@ pub struct CrossingConfig {
     /// metres of progress; changing between forward and backing off costs
     /// as much. Keeps the choice from flickering as the predictions move.
     pub commitment_m: f64,
+    /// A static track (classified, never moved) wider than this radius is
+    /// left to its scan points; a narrower one, which may be a person who
+    /// has stood since first seen, keeps a mover's disc, m.
+    pub static_track_radius_m: f64,
 }
 
 impl Default for CrossingConfig {
@@ -91,6 +95,7 @@ impl Default for CrossingConfig {
             stop_short: true,
             passive_contact_cost_m: 1.5,
             lane_wait_cost_m: 0.5,
+            static_track_radius_m: 0.42,
         }
     }
 }
@@ -188,6 +193,13 @@ impl CrossingConfig {
             self.lane_wait_cost_m,
             0.0,
             100.0,
+        )?;
+        check_range(
+            prefix,
+            "static_track_radius_m",
+            self.static_track_radius_m,
+            0.0,
+            10.0,
         )
     }
 }

@@ -92,9 +92,9 @@ impl MoverFrame {
 }
 
 impl Crossing {
-    /// Keeps the tracks that may move (walkers, and tracks not yet
-    /// classified) and could come near within the horizon, with the first
-    /// step at which each could.
+    /// Keeps the tracks that may move (walkers, tracks not yet classified,
+    /// static ones of a person's size) and could come near within the
+    /// horizon, with the first step at which each could.
     pub(super) fn load_movers(
         &mut self,
         robot: &RobotState,
@@ -109,10 +109,16 @@ impl Crossing {
             .max(robot.v_m_s.abs())
             .max(self.config.reverse_speed_m_s);
         for (index, track) in tracks.iter().enumerate() {
-            // Known to be static: only its scan points, which the roll-outs
-            // check as structure. Its disc would reach half its length out
-            // from a wall stub, across the doorway beside it.
-            if track.is_classified() && !track.is_moving() && !track.is_walker() {
+            // Known to be static and wider than a person: only its scan
+            // points, which the roll-outs check as structure. Its disc would
+            // reach half its length out from a wall stub, across the doorway
+            // beside it. A narrower one may be a person standing since first
+            // seen, who may walk off: it keeps its disc.
+            if track.is_classified()
+                && !track.is_moving()
+                && !track.is_walker()
+                && track.radius_m > self.config.static_track_radius_m
+            {
                 continue;
             }
             let center = Point2::new(track.x_m, track.y_m);
