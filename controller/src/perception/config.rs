@@ -77,6 +77,20 @@ pub struct TrackingConfig {
     /// than `max_obstacle_extent_m` stay structure; at or below
     /// `max_obstacle_extent_m` every wider cluster is (ALGORITHM.md).
     pub max_blob_extent_m: f64,
+    /// A straight cluster whose chord lies within this angle of the line
+    /// of sight, and whose neighbouring return beyond a break continues
+    /// its line, is a piece of one surface seen at grazing incidence (the
+    /// adaptive breakpoint cuts such a wall into pieces), so structure,
+    /// degrees; 0 keeps every such piece a candidate.
+    pub grazing_angle_deg: f64,
+    /// A cluster no wider than `max_obstacle_extent_m` is structure when it
+    /// is straight (within 0.05 m of its chord) over at least this chord,
+    /// or a corner with a straight piece this long: longer than a walker's
+    /// visible side can be straight (a disc of 0.4 m radius is within
+    /// 0.05 m of its chord over 0.39 m at most), m; 0 (the default) keeps
+    /// them candidates. Off by default: at 0.5 it cost robot-fault
+    /// contacts in the corridor and clutter batches (ALGORITHM.md 5.1).
+    pub wall_min_chord_m: f64,
     /// Smallest radius given to an obstacle, m.
     pub min_obstacle_radius_m: f64,
     /// Where a cluster's centre is: the paper's mean of its points, or the
@@ -219,6 +233,8 @@ impl Default for TrackingConfig {
             min_points: 3,
             max_obstacle_extent_m: 1.0,
             max_blob_extent_m: 2.5,
+            grazing_angle_deg: 45.0,
+            wall_min_chord_m: 0.0,
             min_obstacle_radius_m: 0.05,
             centre: CentreEstimate::Mean,
             gate_m: 0.5,
@@ -285,6 +301,14 @@ impl TrackingConfig {
             self.max_blob_extent_m,
             0.0,
             100.0,
+        )?;
+        check_range(prefix, "wall_min_chord_m", self.wall_min_chord_m, 0.0, 10.0)?;
+        check_range(
+            prefix,
+            "grazing_angle_deg",
+            self.grazing_angle_deg,
+            0.0,
+            90.0,
         )?;
         check_range(
             prefix,

@@ -280,6 +280,41 @@ fn keep_if_candidate(
     {
         return;
     }
+    // Narrower than that limit, a straight run longer than any walker's
+    // visible side can be (a wall stub, a box's side), or a corner with such
+    // a run in it, is structure too.
+    if config.wall_min_chord_m > 0.0
+        && chord <= config.max_obstacle_extent_m
+        && (chord >= config.wall_min_chord_m
+            && is_straight(
+                beams,
+                span.clone(),
+                (first_beam, last_beam),
+                chord,
+                WALL_TOLERANCE_M,
+            )
+            || corner_longest_piece_m(beams, span.clone(), (first_beam, last_beam), chord)
+                .is_some_and(|piece_m| piece_m >= config.wall_min_chord_m))
+    {
+        return;
+    }
+    // Across the seam of a full turn every beam has neighbours; a partial
+    // scan has none beyond its first and last beams.
+    let before = (first_beam > 0 || beams.wraps()).then(|| (first_beam + n - 1) % n);
+    let after = (last_beam + 1 < n || beams.wraps()).then(|| (last_beam + 1) % n);
+    if config.grazing_angle_deg > 0.0
+        && beam_count < n
+        && is_grazing_piece(
+            beams,
+            span.clone(),
+            (first_beam, last_beam),
+            chord,
+            (before, after),
+            config.grazing_angle_deg.to_radians().cos(),
+        )
+    {
+        return;
+    }
     let sum: Vector2<f64> = span
         .clone()
         .into_iter()
@@ -298,10 +333,6 @@ fn keep_if_candidate(
     if radius > blob_extent {
         return;
     }
-    // Across the seam of a full turn every beam has neighbours; a partial
-    // scan has none beyond its first and last beams.
-    let before = (first_beam > 0 || beams.wraps()).then(|| (first_beam + n - 1) % n);
-    let after = (last_beam + 1 < n || beams.wraps()).then(|| (last_beam + 1) % n);
     let occluded = beam_count < n
         && (hidden_beyond(beams, first_beam, before) || hidden_beyond(beams, last_beam, after));
     let (center, radius) = match config.centre {
@@ -401,24 +432,32 @@ fn is_hollow(
 fn is_corner(
     beams: &Beams,
     span: [std::ops::Range<usize>; 2],
-    (first_beam, last_beam): (usize, usize),
+    ends: (usize, usize),
     chord_m: f64,
 ) -> bool {
+    corner_longest_piece_m(beams, span, ends, chord_m).is_some()
+}
+
+/// For a cluster that [`is_corner`]: the length of its longer straight
+/// piece, m; `None` for any other cluster.
+fn corner_longest_piece_m(
+    beams: &Beams,
+    span: [std::ops::Range<usize>; 2],
+    (first_beam, last_beam): (usize, usize),
+    chord_m: f64,
+) -> Option<f64> {
     let from = beams.point[first_beam];
     let along = (beams.point[last_beam] - from) / chord_m;
     let off_chord = |i: usize| {
         let d = beams.point[i] - from;
         (d.x * along.y - d.y * along.x).abs()
     };
-    let Some((corner_order, corner_beam)) = span
+    let (corner_order, corner_beam) = span
         .clone()
         .into_iter()
         .flatten()
         .enumerate()
-        .max_by(|&(_, a), &(_, b)| off_chord(a).total_cmp(&off_chord(b)))
-    else {
-        return false;
-    };
+        .max_by(|&(_, a), &(_, b)| off_chord(a).total_cmp(&off_chord(b)))?;
     let corner = beams.point[corner_beam];
     let off_piece =
         |a: Point2<f64>, b: Point2<f64>, p: Point2<f64>| match (b - a).try_normalize(1e-9) {
@@ -429,7 +468,7 @@ fn is_corner(
             None => (p - a).norm(),
         };
     let last = beams.point[last_beam];
-    span.into_iter().flatten().enumerate().all(|(order, i)| {
+    let straight_pieces = span.into_iter().flatten().enumerate().all(|(order, i)| {
         let p = beams.point[i];
         let off_m = if order <= corner_order {
             off_piece(from, corner, p)
@@ -437,7 +476,60 @@ fn is_corner(
             off_piece(corner, last, p)
         };
         off_m <= WALL_TOLERANCE_M
-    })
+    });
+    straight_pieces.then(|| (corner - from).norm().max((last - corner).norm()))
+}
+
+/// Whether the cluster is a piece of a longer straight surface seen at
+/// grazing incidence: its points lie within [`WALL_TOLERANCE_M`] of the
+/// chord, the chord lies within the angle whose cosine is `cos_max` of the
+/// line of sight to its middle, and the return beyond one of its ends
+/// (`beyond`: before the first beam, after the last) lies on the chord's
+/// line past that end. Along a wall seen at a flat angle the gaps between
+/// neighbouring returns grow past the adaptive breakpoint, which cuts the
+/// wall into such pieces; their centres slide as the robot drives. The
+/// visible side of a walker faces the sensor, across the line of sight.
+fn is_grazing_piece(
+    beams: &Beams,
+    span: [std::ops::Range<usize>; 2],
+    (first_beam, last_beam): (usize, usize),
+    chord_m: f64,
+    (before, after): (Option<usize>, Option<usize>),
+    cos_max: f64,
+) -> bool {
+    if chord_m <= 1e-6 {
+        return false;
+    }
+    let from = beams.point[first_beam];
+    let along = (beams.point[last_beam] - from) / chord_m;
+    let middle = from + along * (0.5 * chord_m);
+    let Some(sight) = middle.coords.try_normalize(1e-9) else {
+        return false;
+    };
+    if along.dot(&sight).abs() < cos_max {
+        return false;
+    }
+    let continues = |beyond: Option<usize>, past_last: bool| {
+        beyond.is_some_and(|b| {
+            let d = beams.point[b] - from;
+            let ahead = d.dot(&along);
+            beams.valid[b]
+                && (d.x * along.y - d.y * along.x).abs() <= WALL_TOLERANCE_M
+                && if past_last {
+                    ahead > chord_m
+                } else {
+                    ahead < 0.0
+                }
+        })
+    };
+    (continues(before, false) || continues(after, true))
+        && is_straight(
+            beams,
+            span,
+            (first_beam, last_beam),
+            chord_m,
+            WALL_TOLERANCE_M,
+        )
 }
 
 /// Most clusters a scan can hold with `min_points` points each.
@@ -539,6 +631,107 @@ mod tests {
         ]);
         ranges[13] = f32::NAN;
         assert_eq!(clusters_of(0.0, TAU / 360.0, &ranges).len(), 2);
+    }
+
+    /// Ranges of a full turn at 1 degree seeing only a straight wall along
+    /// y = 0.8 m from x = 0.5 to 8 m, with a fixed pattern of range noise
+    /// within 2 cm (which decides where the breakpoint cuts it).
+    fn wall_along_the_sight() -> Vec<f32> {
+        let hits: Vec<(usize, f32)> = (1..60)
+            .filter_map(|i| {
+                let angle = f64::from(i as u32).to_radians();
+                let noise_m = 0.02 * (f64::from((i as u32 * 7919) % 13) / 6.0 - 1.0);
+                let range = 0.8 / angle.sin() + noise_m;
+                let x = range * angle.cos();
+                (0.5..=8.0).contains(&x).then_some((i, range as f32))
+            })
+            .collect();
+        full_turn(&hits)
+    }
+
+    #[test]
+    fn a_wall_seen_at_a_flat_angle_gives_no_candidate() {
+        // The breakpoint cuts the wall into straight pieces of a few points
+        // each, every one continuing its neighbours' line.
+        let ranges = wall_along_the_sight();
+        let old = TrackingConfig {
+            grazing_angle_deg: 0.0,
+            ..TrackingConfig::default()
+        };
+        assert!(
+            !clusters_with(&old, 0.0, TAU / 360.0, &ranges).is_empty(),
+            "the scene cuts the wall into pieces"
+        );
+        assert_eq!(clusters_of(0.0, TAU / 360.0, &ranges), vec![]);
+    }
+
+    #[test]
+    fn a_disc_beside_a_wall_seen_at_a_flat_angle_stays_a_candidate() {
+        // A walker of radius 0.25 m at 2 m straight ahead, the wall beside it.
+        let wall = wall_along_the_sight();
+        let disc = disc_ahead(2.0, 0.25);
+        let ranges: Vec<f32> = wall.iter().zip(&disc).map(|(w, d)| w.min(*d)).collect();
+        let clusters = clusters_of(0.0, TAU / 360.0, &ranges);
+        assert!(
+            clusters
+                .iter()
+                .any(|c| (c.center - Point2::new(1.8, 0.0)).norm() < 0.1),
+            "{clusters:?}"
+        );
+    }
+
+    /// Ranges of a full turn at 1 degree seeing a disc of `radius_m` whose
+    /// centre is `distance_m` straight ahead, and nothing else.
+    fn disc_ahead(distance_m: f64, radius_m: f64) -> Vec<f32> {
+        (0..360)
+            .map(|i| {
+                let angle = f64::from(i as u32).to_radians();
+                let along = distance_m * angle.cos();
+                let miss_sq = distance_m * distance_m - along * along;
+                if along > 0.0 && miss_sq < radius_m * radius_m {
+                    (along - (radius_m * radius_m - miss_sq).sqrt()) as f32
+                } else {
+                    f32::INFINITY
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_wall_stub_narrower_than_an_obstacle_is_structure() {
+        // A 0.8 m piece of wall along x = 1.2 m, seen face on, whole.
+        let hits: Vec<(usize, f32)> = (0..360)
+            .filter_map(|i| {
+                let angle = f64::from(i as u32).to_radians();
+                let range = 1.2 / angle.cos();
+                let y = range * angle.sin();
+                (angle.cos() > 0.0 && y.abs() <= 0.4).then_some((i, range as f32))
+            })
+            .collect();
+        let ranges = full_turn(&hits);
+        let off = TrackingConfig::default();
+        assert_eq!(clusters_with(&off, 0.0, TAU / 360.0, &ranges).len(), 1);
+        assert_eq!(
+            clusters_with(&wall_stubs_on(), 0.0, TAU / 360.0, &ranges),
+            vec![]
+        );
+    }
+
+    fn wall_stubs_on() -> TrackingConfig {
+        TrackingConfig {
+            wall_min_chord_m: 0.5,
+            ..TrackingConfig::default()
+        }
+    }
+
+    #[test]
+    fn the_largest_walker_stays_a_candidate_with_wall_stubs_on() {
+        // Radius 0.4 m, the generator's largest, near and far.
+        for distance_m in [0.8, 1.5, 3.0] {
+            let ranges = disc_ahead(distance_m, 0.4);
+            let clusters = clusters_with(&wall_stubs_on(), 0.0, TAU / 360.0, &ranges);
+            assert_eq!(clusters.len(), 1, "at {distance_m} m");
+        }
     }
 
     #[test]
