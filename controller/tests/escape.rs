@@ -20,10 +20,9 @@ use controller::planning::crossing::{Crossing, CrossingConfig};
 use controller::planning::traffic::Traffic;
 use controller::robot::RobotParams;
 use controller::safety::{Supervisor, SupervisorConfig};
-use ipc_types::{FreeSpace, TRACK_CLASSIFIED, TRACK_MOVING, TRACK_SEEN, Track, Zeroable};
-use lidar_driver_sim::raycast::{Shape, cast};
-use nalgebra::{Point2, Vector2};
-use support::wall;
+use ipc_types::{TRACK_CLASSIFIED, TRACK_MOVING, TRACK_SEEN, Track};
+use nalgebra::Point2;
+use support::{free_space, wall};
 
 /// Control period, s.
 const PERIOD_S: f64 = 0.05;
@@ -59,24 +58,6 @@ fn track(y_m: f64, vy_m_s: f64, age_scans: u32) -> Track {
         predicted_y_m: y_m + vy_m_s * PERIOD_S,
         ..Track::default()
     }
-}
-
-/// A 360-beam scan of `shapes` from `pose`, as the tracker's free space.
-fn free_space(pose: &Pose2, shapes: &[Shape]) -> FreeSpace {
-    let mut fs = FreeSpace::zeroed();
-    fs.beam_count = 360;
-    fs.angle_min_rad = -std::f32::consts::PI;
-    fs.angle_increment_rad = std::f32::consts::TAU / 360.0;
-    fs.range_max_m = 8.0;
-    fs.sensor_x_m = pose.x_m as f32;
-    fs.sensor_y_m = pose.y_m as f32;
-    fs.sensor_yaw_rad = pose.yaw_rad as f32;
-    for (i, range) in fs.free_range_m[..360].iter_mut().enumerate() {
-        let angle = pose.yaw_rad - std::f64::consts::PI + i as f64 * std::f64::consts::TAU / 360.0;
-        let direction = Vector2::new(angle.cos(), angle.sin());
-        *range = cast(shapes, pose.position(), direction).map_or(8.0, |r| r.min(8.0)) as f32;
-    }
-    fs
 }
 
 #[test]

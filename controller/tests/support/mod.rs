@@ -252,3 +252,23 @@ pub fn crowd(beams: usize, movers: usize) -> World {
         .collect();
     world
 }
+
+/// A 360-beam scan of `shapes` from `pose` (the sensor at the robot's
+/// centre), as the tracker's free space: what the supervisor and the
+/// crossing planner take in the closed-loop tests.
+pub fn free_space(pose: &Pose2, shapes: &[Shape]) -> ipc_types::FreeSpace {
+    let mut fs = ipc_types::FreeSpace::zeroed();
+    fs.beam_count = 360;
+    fs.angle_min_rad = -std::f32::consts::PI;
+    fs.angle_increment_rad = std::f32::consts::TAU / 360.0;
+    fs.range_max_m = 8.0;
+    fs.sensor_x_m = pose.x_m as f32;
+    fs.sensor_y_m = pose.y_m as f32;
+    fs.sensor_yaw_rad = pose.yaw_rad as f32;
+    for (i, range) in fs.free_range_m[..360].iter_mut().enumerate() {
+        let angle = pose.yaw_rad - std::f64::consts::PI + i as f64 * std::f64::consts::TAU / 360.0;
+        let direction = Vector2::new(angle.cos(), angle.sin());
+        *range = cast(shapes, pose.position(), direction).map_or(8.0, |r| r.min(8.0)) as f32;
+    }
+    fs
+}
