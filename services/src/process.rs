@@ -102,8 +102,8 @@ impl PlanSource {
 }
 
 /// Runs the process `name` on the plan `source` gives until SIGINT or
-/// SIGTERM. Returns the monitor's report when the process is the monitor.
-pub fn run(name: &str, source: &PlanSource) -> Result<Option<monitor::Report>, ProcessError> {
+/// SIGTERM (the monitor leaves its report in its report folder).
+pub fn run(name: &str, source: &PlanSource) -> Result<(), ProcessError> {
     let process = Process::from_name(name).ok_or_else(|| ProcessError::UnknownName(name.into()))?;
     die_with_parent();
     waiter::block_termination_signals()?;
@@ -111,17 +111,16 @@ pub fn run(name: &str, source: &PlanSource) -> Result<Option<monitor::Report>, P
     let plan = source.resolve()?;
     let config = &plan.config;
     match process {
-        Process::Monitor => Ok(Some(monitor::run(&config.prefix, &config.monitor)?)),
-        Process::Bridge => {
-            crate::bridge::run(config)?;
-            Ok(None)
+        Process::Monitor => {
+            monitor::run(&config.prefix, &config.monitor)?;
         }
+        Process::Bridge => crate::bridge::run(config)?,
         Process::Stage(service) => {
             let drops = log.as_ref().map(logging::LogGuard::dropped_counter);
             crate::run_service(service, &plan, drops)?;
-            Ok(None)
         }
     }
+    Ok(())
 }
 
 /// How to start a process of the set: the executable and the arguments

@@ -1,6 +1,7 @@
 //! `dodger-service NAME [--config F] [--set KEY=VALUE]...` (or `--plan F`,
-//! the run plan a launcher resolved): one process of the set (lidar, tracker, fuzzy-controller, actuator, monitor, bridge),
-//! as the launcher and the systemd units start it. A separate executable
+//! the run plan a launcher resolved): one process of the set (lidar,
+//! tracker, fuzzy-controller, actuator, monitor, bridge), as the launcher
+//! and the systemd units start it. A separate executable
 //! from `dodger` so that each process maps only the service code, not the
 //! command line's simulator batches, plots and fonts.
 
@@ -40,9 +41,7 @@ fn main() -> ExitCode {
         }
     }
     let Some(name) = name else {
-        return usage_error(
-            "which process? one of lidar, tracker, fuzzy-controller, actuator, monitor, bridge",
-        );
+        return usage_error(&format!("which process? one of {PROCESS_NAMES}"));
     };
     let source = match plan {
         Some(_) if config.is_some() || !settings.is_empty() => {
@@ -55,7 +54,7 @@ fn main() -> ExitCode {
         },
     };
     match process::run(&name, &source) {
-        Ok(_) => ExitCode::SUCCESS,
+        Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("dodger-service: {error}");
             ExitCode::from(if error.is_bad_input() { 2 } else { 1 })
